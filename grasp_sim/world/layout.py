@@ -1,0 +1,38 @@
+"""Where things stand in the world: the one place the scene's layout is fixed.
+
+World frame: x forward from the torso, y to the torso's left, z up, origin on the
+floor under the torso. Every world module (robot, cameras, objects, scene) reads
+these numbers so that the arm, the stereo head and the table agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Table: a plain rectangular table in front of the torso.
+TABLE_TOP_Z = 0.75  # [m] typical lab table height
+TABLE_CENTER_XY = np.array([0.60, 0.0])  # [m] centre of the top
+TABLE_HALF_SIZE = np.array([0.40, 0.60])  # [m] half length (x) and half width (y) of the top
+TABLE_THICKNESS = 0.04  # [m]
+
+# Where objects are placed: a patch on the table in front of the right arm, in view
+# of both cameras, reachable with an approach from the right (-y side).
+WORKSPACE_CENTER = np.array([0.55, -0.05, TABLE_TOP_Z])  # [m]
+WORKSPACE_HALF_EXTENT = np.array([0.07, 0.07])  # [m] seeded x/y offsets stay inside this
+
+# Right WAM: base plate mounted upright on the torso's right shoulder block, so the
+# shoulder (0.346 m above the plate, facts.md) sits above the table's near edge.
+ARM_BASE_POS = np.array([0.05, -0.40, TABLE_TOP_Z])  # [m] base mounting plate
+ARM_BASE_QUAT = np.array([1.0, 0.0, 0.0, 0.0])  # (w, x, y, z) upright, x forward
+
+# Bumblebee-2-like stereo head on the torso's fixed pan-tilt head, looking down at
+# the workspace (paper: camera kept at a fixed position).
+HEAD_POS = np.array([0.10, 0.0, TABLE_TOP_Z + 0.55])  # [m] midpoint of the two eyes
+HEAD_LOOK_AT = WORKSPACE_CENTER  # [m] optical axis passes through this point
+STEREO_BASELINE = 0.12  # [m] Bumblebee 2 (facts.md)
+IMAGE_WIDTH, IMAGE_HEIGHT = 640, 480  # [px]
+HFOV_DEG = 66.0  # [deg] 3.8 mm lens (facts.md)
+
+# Overview camera for videos: front-right, above the table.
+OVERVIEW_POS = np.array([1.45, -1.05, TABLE_TOP_Z + 0.75])  # [m]
+OVERVIEW_LOOK_AT = np.array([0.45, -0.20, TABLE_TOP_Z + 0.10])  # [m]
