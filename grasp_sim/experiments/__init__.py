@@ -1,0 +1,41 @@
+"""Experiments: many grasp episodes over feature sets x objects x seeded trials, run in
+parallel into a resumable log and tallied with confidence intervals.
+
+- :mod:`~grasp_sim.experiments.config`: TOML configs and the trial grid with its seeds.
+- :mod:`~grasp_sim.experiments.backends`: where trials run (process pool or Ray).
+- :mod:`~grasp_sim.experiments.runner`: the output folder, its log and resume.
+- :mod:`~grasp_sim.experiments.stats`: Wilson intervals, Fisher tests, tallies.
+- :mod:`~grasp_sim.experiments.report`: summary.md, summary.csv and success.png.
+"""
+
+from grasp_sim.experiments.config import (
+    ExperimentConfig,
+    Trial,
+    load_config,
+    parse_config,
+    trial_seed,
+    validate_names,
+)
+from grasp_sim.experiments.report import build_summary, format_table, write_report
+from grasp_sim.experiments.runner import RunResult, read_log, run_experiment
+from grasp_sim.experiments.stats import Summary, Tally, fisher_p, summarize, wilson_interval
+
+__all__ = [
+    "ExperimentConfig",
+    "RunResult",
+    "Summary",
+    "Tally",
+    "Trial",
+    "build_summary",
+    "fisher_p",
+    "format_table",
+    "load_config",
+    "parse_config",
+    "read_log",
+    "run_experiment",
+    "summarize",
+    "trial_seed",
+    "validate_names",
+    "wilson_interval",
+    "write_report",
+]

@@ -1,0 +1,74 @@
+"""Grasp-point classification (paper sections III-IV): filters, feature sets, classifier.
+
+Pure numpy / OpenCV / scikit-learn; never imports MuJoCo.
+"""
+
+from grasp_sim.vision.classifier import (
+    MODEL_FORMAT_VERSION,
+    GraspClassifier,
+    fingerprint,
+    fit,
+    good_points,
+    load_model,
+    model_path,
+    sample_pixels,
+    top_k,
+)
+from grasp_sim.vision.dense import dense_logit_map
+from grasp_sim.vision.features import (
+    FEATURE_SETS,
+    FeatureSet,
+    feature_filter_index,
+    feature_names,
+    feature_offsets,
+    get_feature_set,
+    materialize,
+    materialized_logit_map,
+)
+from grasp_sim.vision.filters import (
+    DEFAULT_ENERGY,
+    EDGE_FILTERS,
+    FILTER_BANK_VERSION,
+    FILTERS,
+    GROUPS,
+    PAPER_FILTERS,
+    SAXENA_FILTERS,
+    Energy,
+    Filter,
+    get_energy,
+    get_filter,
+)
+from grasp_sim.vision.image import check_image
+
+__all__ = [
+    "DEFAULT_ENERGY",
+    "EDGE_FILTERS",
+    "FEATURE_SETS",
+    "FILTERS",
+    "FILTER_BANK_VERSION",
+    "GROUPS",
+    "MODEL_FORMAT_VERSION",
+    "PAPER_FILTERS",
+    "SAXENA_FILTERS",
+    "Energy",
+    "FeatureSet",
+    "Filter",
+    "GraspClassifier",
+    "check_image",
+    "dense_logit_map",
+    "feature_filter_index",
+    "feature_names",
+    "feature_offsets",
+    "fingerprint",
+    "fit",
+    "get_energy",
+    "get_feature_set",
+    "get_filter",
+    "good_points",
+    "load_model",
+    "materialize",
+    "materialized_logit_map",
+    "model_path",
+    "sample_pixels",
+    "top_k",
+]

@@ -1,0 +1,202 @@
+<!--
+  7-DoF Barrett WAM with a BarrettHand BH8-282, built from the standard DH table.
+  Every number is derived in README.md beside this file (DH table, Barrett's inertial
+  specification, shape estimates). Body i sits at DH frame i-1 and turns about its own z;
+  its child sits at (a_i, 0, d_i) rotated by Rx(alpha_i).
+-->
+<mujoco model="wam">
+  <compiler angle="radian" autolimits="true"/>
+
+  <!-- Scene-level physics the grasp was tuned with; the scene that attaches this model
+       must use the same (see README.md). -->
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
+
+  <default>
+    <default class="wam">
+      <joint armature="0.1" damping="0.5"/>
+      <position kp="1000" kv="60" forcerange="-60 60"/>
+      <default class="visual">
+        <geom type="capsule" contype="0" conaffinity="0" group="2" density="0" rgba="0.85 0.85 0.87 1"/>
+      </default>
+      <default class="collision">
+        <!-- contype 2 / conaffinity 1: hand parts touch the table and objects (contype 1)
+             but never each other. -->
+        <geom group="3" contype="2" conaffinity="1" density="0" condim="4" friction="1 0.02 0.0001"
+              solref="0.004 1" solimp="0.95 0.99 0.001"/>
+      </default>
+      <default class="wrist">
+        <joint armature="0.05" damping="0.2"/>
+        <position kp="300" kv="15" forcerange="-15 15"/>
+      </default>
+      <default class="flange">
+        <joint armature="0.02" damping="0.05"/>
+        <position kp="80" kv="3" forcerange="-5 5"/>
+      </default>
+      <default class="finger">
+        <!-- Armature stands in for the reflected inertia of the 125:1 finger gearing; it
+             keeps the light finger links stable under contact. -->
+        <joint armature="0.01" damping="0.05"/>
+        <default class="spread">
+          <joint axis="0 0 1" range="0 3.14159" armature="0.01" damping="0.1"/>
+        </default>
+        <default class="proximal">
+          <joint axis="0 -1 0" range="0 2.44346"/>  <!-- 0..140 deg -->
+        </default>
+        <default class="distal">
+          <joint axis="0 -1 0" range="0 0.837758"/>  <!-- 0..48 deg -->
+        </default>
+      </default>
+    </default>
+  </default>
+
+  <worldbody>
+    <!-- Base mounting plate at the body origin; J1/J2 axes 0.346 m above it. -->
+    <body name="base" childclass="wam">
+      <inertial pos="0 0 0.15" mass="9.97" diaginertia="0.1 0.1 0.05"/>
+      <geom class="visual" type="cylinder" size="0.1 0.12" pos="0 0 0.12" rgba="0.3 0.3 0.32 1"/>
+      <body name="link1" pos="0 0 0.346" gravcomp="1">
+        <inertial pos="0 0 -0.1" mass="10.768" diaginertia="0.0779 0.0779 0.0436"/>
+        <joint name="j1" axis="0 0 1" range="-2.6 2.6"/>
+        <geom class="visual" type="cylinder" size="0.09 0.06" pos="0 0 -0.1"/>
+        <body name="link2" quat="0.707107 -0.707107 0 0" gravcomp="1">  <!-- Rx(-pi/2) -->
+          <inertial pos="0 0 0" mass="3.8749" diaginertia="0.00992 0.00992 0.00992"/>
+          <joint name="j2" axis="0 0 1" range="-2.0 2.0"/>
+          <geom class="visual" type="sphere" size="0.08"/>
+          <body name="link3" quat="0.707107 0.707107 0 0" gravcomp="1">  <!-- Rx(pi/2) -->
+            <inertial pos="0 0 0.3" mass="1.8023" diaginertia="0.03846 0.03846 0.001825"/>
+            <joint name="j3" axis="0 0 1" range="-2.8 2.8"/>
+            <geom class="visual" fromto="0 0 0.05 0 0 0.55" size="0.045"/>
+            <!-- DH row 3: a=0.045, d=0.55, alpha=-pi/2 -->
+            <body name="link4" pos="0.045 0 0.55" quat="0.707107 -0.707107 0 0" gravcomp="1">
+              <inertial pos="-0.045 -0.15 0" mass="2.4007" diaginertia="0.018966 0.00192 0.018966"/>
+              <joint name="j4" axis="0 0 1" range="-0.9 3.1"/>
+              <geom class="visual" type="sphere" size="0.05"/>
+              <geom class="visual" fromto="-0.045 0 0 -0.045 -0.3 0" size="0.04"/>
+              <!-- DH rows 4 and 5: a=-0.045, alpha=pi/2, then d=0.3 along J5's axis; the
+                   0.3 m slide is moved before J5 (it lies on J5's axis, so it commutes). -->
+              <body name="link5" pos="-0.045 -0.3 0" quat="0.707107 0.707107 0 0" gravcomp="1">
+                <inertial pos="0 0 0" mass="0.12376" diaginertia="7.92e-5 7.92e-5 7.92e-5"/>
+                <joint name="j5" class="wrist" axis="0 0 1" range="-4.8 1.3"/>
+                <geom class="visual" type="sphere" size="0.04"/>
+                <body name="link6" quat="0.707107 -0.707107 0 0" gravcomp="1">  <!-- Rx(-pi/2) -->
+                  <inertial pos="0 0 0" mass="0.41797" diaginertia="3.90e-4 3.90e-4 3.34e-4"/>
+                  <joint name="j6" class="wrist" axis="0 0 1" range="-1.57 1.57"/>
+                  <geom class="visual" type="cylinder" size="0.04 0.04"/>
+                  <body name="link7" quat="0.707107 0.707107 0 0" gravcomp="1">  <!-- Rx(pi/2) -->
+                    <inertial pos="0 0 0.05" mass="0.068648" diaginertia="2.97e-5 2.97e-5 5.49e-5"/>
+                    <joint name="j7" class="flange" axis="0 0 1" range="-2.95 2.95"/>
+                    <geom class="visual" type="cylinder" size="0.04 0.01" pos="0 0 0.05"/>
+                    <!-- Wrist flange, DH row 7: d=0.06 -->
+                    <site name="flange" pos="0 0 0.06" size="0.005" group="4"/>
+
+                    <!-- BarrettHand BH8-282. Palm frame = flange frame: z out of the palm,
+                         x from F3 towards F1/F2. -->
+                    <body name="palm" pos="0 0 0.06" gravcomp="1">
+                      <inertial pos="0 0 0.042" mass="0.6" diaginertia="5.98e-4 7.58e-4 6.5e-4"/>
+                      <geom class="visual" type="cylinder" size="0.045 0.036" pos="0 0 0.036" rgba="0.2 0.2 0.22 1"/>
+                      <geom class="visual" type="box" size="0.045 0.035 0.006" pos="0 0 0.078" rgba="0.35 0.35 0.38 1"/>
+                      <!-- Palm: one box from flange to palm surface (0.084 m, Barrett Dw). -->
+                      <geom name="palm_pad" class="collision" type="box" size="0.045 0.035 0.042" pos="0 0 0.042"/>
+                      <!-- Grasp centre: 0.12 m from the flange (facts.md), 36 mm off the palm. -->
+                      <site name="tool" pos="0 0 0.12" size="0.006" rgba="1 0.2 0.2 1" group="4"/>
+
+                      <!-- F1 and F2: spread axes 0.025 m either side of the palm centre
+                           (Barrett Aw), knuckles 0.05 m further out (Barrett A1). -->
+                      <body name="f1_knuckle" pos="0 0.025 0.084" gravcomp="1">
+                        <inertial pos="0.04 0 0.005" mass="0.14" diaginertia="2.1e-5 2.1e-5 2.1e-5"/>
+                        <joint name="f1_spread" class="spread"/>
+                        <geom class="visual" type="box" size="0.015 0.0125 0.01" pos="0.045 0 0.005"/>
+                        <body name="f1_prox" pos="0.05 0 0.01" gravcomp="1">
+                          <inertial pos="0 0 0.035" mass="0.06" diaginertia="2.76e-5 2.55e-5 4.1e-6"/>
+                          <joint name="f1_prox" class="proximal"/>
+                          <geom class="visual" type="box" size="0.007 0.0125 0.035" pos="0 0 0.035"/>
+                          <geom name="f1_prox_pad" class="collision" type="box" size="0.007 0.0125 0.035" pos="0 0 0.035"/>
+                          <body name="f1_dist" pos="0 0 0.07" gravcomp="1">  <!-- proximal length 0.07 (A2) -->
+                            <inertial pos="0 0 0.028" mass="0.04" diaginertia="1.21e-5 1.11e-5 2.27e-6"/>
+                            <joint name="f1_dist" class="distal"/>
+                            <geom class="visual" type="box" size="0.007 0.011 0.028" pos="0 0 0.028"/>
+                            <geom name="f1_dist_pad" class="collision" type="box" size="0.007 0.011 0.028" pos="0 0 0.028"/>
+                          </body>
+                        </body>
+                      </body>
+                      <!-- F2 mirrors F1: its spread axis points down so that equal joint
+                           values swing the two fingers apart symmetrically. -->
+                      <body name="f2_knuckle" pos="0 -0.025 0.084" gravcomp="1">
+                        <inertial pos="0.04 0 0.005" mass="0.14" diaginertia="2.1e-5 2.1e-5 2.1e-5"/>
+                        <joint name="f2_spread" class="spread" axis="0 0 -1"/>
+                        <geom class="visual" type="box" size="0.015 0.0125 0.01" pos="0.045 0 0.005"/>
+                        <body name="f2_prox" pos="0.05 0 0.01" gravcomp="1">
+                          <inertial pos="0 0 0.035" mass="0.06" diaginertia="2.76e-5 2.55e-5 4.1e-6"/>
+                          <joint name="f2_prox" class="proximal"/>
+                          <geom class="visual" type="box" size="0.007 0.0125 0.035" pos="0 0 0.035"/>
+                          <geom name="f2_prox_pad" class="collision" type="box" size="0.007 0.0125 0.035" pos="0 0 0.035"/>
+                          <body name="f2_dist" pos="0 0 0.07" gravcomp="1">
+                            <inertial pos="0 0 0.028" mass="0.04" diaginertia="1.21e-5 1.11e-5 2.27e-6"/>
+                            <joint name="f2_dist" class="distal"/>
+                            <geom class="visual" type="box" size="0.007 0.011 0.028" pos="0 0 0.028"/>
+                            <geom name="f2_dist_pad" class="collision" type="box" size="0.007 0.011 0.028" pos="0 0 0.028"/>
+                          </body>
+                        </body>
+                      </body>
+                      <!-- F3, the thumb: fixed to the palm, knuckle 0.05 m on the far side;
+                           its frame is turned 180 deg about z so that x points outwards. -->
+                      <body name="f3_prox" pos="-0.05 0 0.094" quat="0 0 0 1" gravcomp="1">
+                        <inertial pos="0 0 0.035" mass="0.06" diaginertia="2.76e-5 2.55e-5 4.1e-6"/>
+                        <joint name="f3_prox" class="proximal"/>
+                        <geom class="visual" type="box" size="0.007 0.0125 0.035" pos="0 0 0.035"/>
+                        <geom name="f3_prox_pad" class="collision" type="box" size="0.007 0.0125 0.035" pos="0 0 0.035"/>
+                        <body name="f3_dist" pos="0 0 0.07" gravcomp="1">
+                          <inertial pos="0 0 0.028" mass="0.04" diaginertia="1.21e-5 1.11e-5 2.27e-6"/>
+                          <joint name="f3_dist" class="distal"/>
+                          <geom class="visual" type="box" size="0.007 0.011 0.028" pos="0 0 0.028"/>
+                          <geom name="f3_dist_pad" class="collision" type="box" size="0.007 0.011 0.028" pos="0 0 0.028"/>
+                        </body>
+                      </body>
+                    </body>
+                  </body>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+
+  <!-- TorqueSwitch stand-in, per finger: the motor drives the tendon q_prox + q_dist, and a
+       coupling spring on q_dist - q_prox/3 makes the distal follow at 1/3 in free motion.
+       Once the proximal is blocked the motor force keeps winding the distal on alone
+       (deflecting the spring), as the real clutch does. -->
+  <tendon>
+    <fixed name="f1_drive"><joint joint="f1_prox" coef="1"/><joint joint="f1_dist" coef="1"/></fixed>
+    <fixed name="f2_drive"><joint joint="f2_prox" coef="1"/><joint joint="f2_dist" coef="1"/></fixed>
+    <fixed name="f3_drive"><joint joint="f3_prox" coef="1"/><joint joint="f3_dist" coef="1"/></fixed>
+    <!-- stiffness 1.5 N m/rad: the 1.2 N m drive limit deflects the distal 0.8 rad past 1/3,
+         i.e. to its 48 deg stop, once the proximal is blocked. -->
+    <fixed name="f1_couple" stiffness="1.5" springlength="0"><joint joint="f1_dist" coef="1"/><joint joint="f1_prox" coef="-0.333333"/></fixed>
+    <fixed name="f2_couple" stiffness="1.5" springlength="0"><joint joint="f2_dist" coef="1"/><joint joint="f2_prox" coef="-0.333333"/></fixed>
+    <fixed name="f3_couple" stiffness="1.5" springlength="0"><joint joint="f3_dist" coef="1"/><joint joint="f3_prox" coef="-0.333333"/></fixed>
+  </tendon>
+
+  <equality>
+    <!-- F1 and F2 spread together (one spread motor). -->
+    <joint joint1="f2_spread" joint2="f1_spread" polycoef="0 1 0 0 0" solref="0.005 1"/>
+  </equality>
+
+  <actuator>
+    <position name="j1" class="wam" joint="j1" ctrlrange="-2.6 2.6"/>
+    <position name="j2" class="wam" joint="j2" ctrlrange="-2.0 2.0"/>
+    <position name="j3" class="wam" joint="j3" ctrlrange="-2.8 2.8" kp="600" kv="30" forcerange="-30 30"/>
+    <position name="j4" class="wam" joint="j4" ctrlrange="-0.9 3.1" kp="600" kv="30" forcerange="-30 30"/>
+    <position name="j5" class="wrist" joint="j5" ctrlrange="-4.8 1.3"/>
+    <position name="j6" class="wrist" joint="j6" ctrlrange="-1.57 1.57"/>
+    <position name="j7" class="flange" joint="j7" ctrlrange="-2.95 2.95"/>
+    <!-- Spread: stiff position servo, 2 N m cap. -->
+    <position name="spread" joint="f1_spread" ctrlrange="0 3.14159" kp="20" kv="1" forcerange="-2 2"/>
+    <!-- Close: ctrl is the drive tendon length, 0 open .. 3.258 = 140 deg + 140/3 deg closed;
+         the 1.2 N m cap is the grip (about 20-40 N at the pads). -->
+    <position name="f1_close" tendon="f1_drive" ctrlrange="0 3.258" kp="10" kv="0.3" forcerange="-1.2 1.2"/>
+    <position name="f2_close" tendon="f2_drive" ctrlrange="0 3.258" kp="10" kv="0.3" forcerange="-1.2 1.2"/>
+    <position name="f3_close" tendon="f3_drive" ctrlrange="0 3.258" kp="10" kv="0.3" forcerange="-1.2 1.2"/>
+  </actuator>
+</mujoco>

@@ -1,0 +1,230 @@
+"""Speed against feature count (the paper's section V.B, Figure 4).
+
+The paper times a C++/OpenCV implementation from the acquisition of a 640x480 image
+to all its good grasping points: about 8 s with ~500 features, under 1 s with 54,
+falling linearly with the feature count. grasp_sim times its two classification
+paths on one 640x480 image:
+
+* ``dense``: the probability map by correlating each filter's energy map with that
+  filter's window of weights (``GraspClassifier.probability_map``), then the good
+  points above a threshold — the whole image, timed directly.
+* ``materialized``: building every pixel's feature vector (``vision.materialize``)
+  and multiplying by theta, the textbook way the paper describes. Whole-image runs
+  at 500 features take seconds, so it is timed on two random pixel subsets, a tiny
+  one (n1: about the per-image filtering alone) and a tenth of the image (n2), and
+  extrapolated linearly, t(N) = a + b N, to the image's N = 307,200 pixels
+  (a: the per-image filtering, b: per-pixel gather and product). Rows say so.
+
+Each is timed for every named feature set and for a sweep of random filter subsets
+at windows 5 and 3, with OpenCV limited to ``threads`` threads (1 by default, like
+the paper's single process) and the best of ``repeats`` runs kept.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from grasp_sim.analysis.paper import TIMING_IMAGE_SHAPE
+
+# Threshold of "good grasping points" for the timed pipeline (the paper's Figure 3 uses 98%).
+GOOD_THRESHOLD = 0.98
+
+
+@dataclass(frozen=True)
+class TimingSettings:
+    """How Figure 4 is measured.
+
+    Attributes:
+        repeats: Runs per point; the fastest is kept.
+        subset_pixels: (n1, n2) pixel counts of the materialized path's two subsets.
+        sweep_filters: Filter counts of the subset sweep (each at windows 5 and 3).
+        sweep_windows: Windows of the sweep [px].
+        threads: OpenCV threads while timing (restored afterwards).
+    """
+
+    repeats: int = 3
+    subset_pixels: tuple[int, int] = (256, 30720)
+    sweep_filters: tuple[int, ...] = (1, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20)
+    sweep_windows: tuple[int, ...] = (5, 3)
+    threads: int = 1
+
+
+QUICK_TIMING = TimingSettings(repeats=1, subset_pixels=(64, 4096), sweep_filters=(2, 10, 20))
+
+
+@dataclass(frozen=True)
+class TimingPoint:
+    """Seconds to classify one 640x480 image.
+
+    Attributes:
+        label: Feature-set name or sweep label (``5x5/12f``).
+        kind: ``"set"`` (a named feature set) or ``"sweep"`` (a filter subset).
+        path: ``"dense"`` or ``"materialized"``.
+        n_features: Feature dimension.
+        seconds: Seconds per image (extrapolated when ``scaled``).
+        pixels_timed: Pixels actually classified in the largest timed run.
+        scaled: Whether ``seconds`` is extrapolated from pixel subsets.
+    """
+
+    label: str
+    kind: str
+    path: str
+    n_features: int
+    seconds: float
+    pixels_timed: int
+    scaled: bool
+
+    def to_dict(self) -> dict:
+        """Plain dict (for tables and figures)."""
+        return asdict(self)
+
+
+def best_time(fn: Callable[[], object], repeats: int) -> float:
+    """Fastest wall-clock time of ``repeats`` calls of ``fn`` [s]."""
+    best = float("inf")
+    for _ in range(max(1, repeats)):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def linear_fit(x: Sequence[float], y: Sequence[float]) -> tuple[float, float, float]:
+    """Least-squares line y = intercept + slope x.
+
+    Returns:
+        (slope, intercept, r²); r² is 1 for fewer than three points on a line.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    slope, intercept = np.polyfit(x, y, 1)
+    resid = y - (intercept + slope * x)
+    total = np.sum((y - y.mean()) ** 2)
+    r2 = 1.0 - float(np.sum(resid**2) / total) if total > 0 else 1.0
+    return float(slope), float(intercept), r2
+
+
+def timing_image(rng: np.random.Generator) -> np.ndarray:
+    """A 640x480 test image: smooth shapes on noise (the timing does not depend on content)."""
+    rows, cols = TIMING_IMAGE_SHAPE
+    image = rng.integers(0, 256, (rows, cols, 3), dtype=np.uint8)
+    image[rows // 4 : rows // 2, cols // 4 : cols // 2] = (200, 120, 40)
+    return image
+
+
+def sweep_feature_sets(settings: TimingSettings, rng: np.random.Generator) -> list:
+    """Random subsets of the paper's 20 filters at each sweep window.
+
+    Returns:
+        ``vision.FeatureSet`` objects named ``<w>x<w>/<k>f``.
+    """
+    from grasp_sim.vision import PAPER_FILTERS, FeatureSet
+
+    sets = []
+    for window in settings.sweep_windows:
+        for k in settings.sweep_filters:
+            chosen = rng.choice(len(PAPER_FILTERS), size=min(k, len(PAPER_FILTERS)), replace=False)
+            filters = tuple(PAPER_FILTERS[i] for i in sorted(chosen))
+            sets.append(FeatureSet(f"{window}x{window}/{k}f", filters, window))
+    return sets
+
+
+def time_classifier(
+    classifier,
+    image: np.ndarray,
+    settings: TimingSettings,
+    rng: np.random.Generator,
+    *,
+    label: str,
+    kind: str,
+) -> list[TimingPoint]:
+    """Dense and materialized seconds per image for one classifier.
+
+    Args:
+        classifier: A ``vision.GraspClassifier``.
+        image: RGB image, shape (480, 640, 3), uint8.
+        settings: Timing settings.
+        rng: Random generator (pixel subsets).
+        label: Row label.
+        kind: ``"set"`` or ``"sweep"``.
+
+    Returns:
+        Two points: dense, then materialized (extrapolated).
+    """
+    from grasp_sim.vision import good_points, materialize
+
+    fs = classifier.feature_set
+    theta = classifier.theta.astype(np.float32)
+    n_image = image.shape[0] * image.shape[1]
+
+    def dense() -> None:
+        good_points(classifier.probability_map(image), GOOD_THRESHOLD)
+
+    def materialized(pixels: np.ndarray) -> Callable[[], None]:
+        def run() -> None:
+            logit = materialize(image, fs, pixels, energy=classifier.energy) @ theta
+            prob = 1.0 / (1.0 + np.exp(-np.clip(logit + classifier.bias, -80, 80)))
+            _ = pixels[prob >= GOOD_THRESHOLD]
+
+        return run
+
+    n1, n2 = settings.subset_pixels
+    times = []
+    for n in (n1, n2):
+        flat = rng.choice(n_image, size=min(n, n_image), replace=False)
+        pixels = np.stack(np.unravel_index(flat, image.shape[:2]), axis=1).astype(np.int64)
+        times.append(best_time(materialized(pixels), settings.repeats))
+    per_pixel = max((times[1] - times[0]) / (n2 - n1), 0.0)
+    fixed = max(times[0] - per_pixel * n1, 0.0)
+    return [
+        TimingPoint(label, kind, "dense", fs.dim, best_time(dense, settings.repeats), n_image, False),
+        TimingPoint(label, kind, "materialized", fs.dim, fixed + per_pixel * n_image, n2, True),
+    ]
+
+
+def timing_sweep(
+    classifiers: dict,
+    settings: TimingSettings,
+    rng: np.random.Generator,
+) -> list[TimingPoint]:
+    """Figure 4's points: every named classifier and every sweep subset, both paths.
+
+    Args:
+        classifiers: Named ``vision.GraspClassifier`` objects (e.g. the trained five).
+        settings: Timing settings.
+        rng: Random generator (test image, subsets, random sweep weights).
+
+    Returns:
+        Timing points, named sets first.
+    """
+    import cv2
+
+    from grasp_sim.vision import GraspClassifier
+
+    image = timing_image(rng)
+    previous = cv2.getNumThreads()
+    cv2.setNumThreads(settings.threads)
+    try:
+        points: list[TimingPoint] = []
+        for name, clf in classifiers.items():
+            points += time_classifier(clf, image, settings, rng, label=name, kind="set")
+        for fs in sweep_feature_sets(settings, rng):
+            # Weights do not change the work done; small random ones keep logits finite.
+            clf = GraspClassifier(fs, rng.normal(scale=1e-3, size=fs.dim), 0.0)
+            points += time_classifier(clf, image, settings, rng, label=fs.name, kind="sweep")
+    finally:
+        cv2.setNumThreads(previous)
+    return points
+
+
+def path_fits(points: Sequence[TimingPoint]) -> dict[str, tuple[float, float, float]]:
+    """Linear fit of seconds on feature count per path, over the sweep and the sets."""
+    fits = {}
+    for path in sorted({p.path for p in points}):
+        rows = [p for p in points if p.path == path]
+        if len({p.n_features for p in rows}) >= 2:
+            fits[path] = linear_fit([p.n_features for p in rows], [p.seconds for p in rows])
+    return fits

@@ -1,0 +1,230 @@
+"""``grasp-sim dataset``, ``grasp-sim train``, ``grasp-sim bench dataset`` and ``bench train``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from grasp_sim.paths import MODELS_DIR
+
+FEATURE_SET_NAMES = ("saxena", "full", "hyp1", "hyp2", "hyp12")
+
+
+def register(commands, bench) -> None:
+    """Adds the dataset and training commands and their benchmarks."""
+    p = commands.add_parser("dataset", help="render labelled grasp-point images")
+    p.add_argument("--out", required=True, help="output folder (new, empty, or to resume)")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--per-class", type=int, help="images per class (novel default: 30)")
+    size.add_argument("--paper", action="store_true", help="the paper's 13,247 synthetic images")
+    p.add_argument("--split", choices=("synthetic", "novel"), default="synthetic")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="rendering processes")
+    p.add_argument("--classes", help="comma-separated subset of the split's classes")
+    p.add_argument("--size", default="640x480", help="image size WxH (default 640x480)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=_run_dataset)
+
+    p = commands.add_parser("train", help="fit the grasp-point classifiers on a dataset")
+    p.add_argument("--data", required=True, help="dataset folder (grasp-sim dataset)")
+    p.add_argument("--features", default="all", help="a feature set name or 'all'")
+    p.add_argument("--fraction", type=float, default=0.2, help="images trained on (paper: 0.2)")
+    p.add_argument("--out", default=str(MODELS_DIR), help="folder for <features>.npz")
+    p.add_argument("--seed", type=int, default=0, help="image split and pixel sampling seed")
+    p.add_argument("--pixels-per-image", type=int, default=None, help="labelled pixels an image")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.set_defaults(func=_run_train)
+
+    p = bench.add_parser("dataset", help="dataset rendering throughput (images/s)")
+    p.add_argument("--images", type=int, default=12, help="images rendered per measurement")
+    p.add_argument("--workers", default="1,2", help="comma-separated worker counts")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_run_bench_dataset)
+
+    p = bench.add_parser("train", help="training time per feature set")
+    p.add_argument("--data", required=True, help="dataset folder")
+    p.add_argument("--features", default="all")
+    p.add_argument("--fraction", type=float, default=0.2)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_run_bench_train)
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    from grasp_sim.exceptions import GraspSimError
+
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError as exc:
+        raise GraspSimError(f"--size must look like 640x480, got {text!r}") from exc
+    return w, h
+
+
+def _feature_names(text: str) -> list[str]:
+    if text == "all":
+        return list(FEATURE_SET_NAMES)
+    from grasp_sim.vision import get_feature_set
+
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    for name in names:
+        get_feature_set(name)  # UnknownNameError lists the valid names
+    return names
+
+
+class _Bar:
+    """A tqdm bar fed by generate's progress(done, total) callback."""
+
+    def __init__(self, desc: str):
+        self.desc, self.bar = desc, None
+
+    def __call__(self, done: int, total: int) -> None:
+        from tqdm import tqdm
+
+        if self.bar is None:
+            self.bar = tqdm(total=total, initial=done, desc=self.desc, unit="img", file=sys.stderr)
+        else:
+            self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _run_dataset(args: argparse.Namespace) -> int:
+    from grasp_sim.dataset import generate
+
+    width, height = _parse_size(args.size)
+    classes = [c.strip() for c in args.classes.split(",")] if args.classes else None
+    bar = _Bar(f"dataset {args.split}")
+    t0 = time.perf_counter()
+    try:
+        ds = generate(
+            args.out, split=args.split, per_class=args.per_class, paper=args.paper,
+            seed=args.seed, workers=args.workers, classes=classes, width=width,
+            height=height, progress=bar,
+        )  # fmt: skip
+    finally:
+        bar.close()
+    summary = {
+        "out": str(ds.root),
+        "split": ds.header["split"],
+        "seed": ds.header["seed"],
+        "size": len(ds),
+        "counts": ds.header["counts"],
+        "fingerprint": ds.fingerprint,
+        "wall_s": round(time.perf_counter() - t0, 2),
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(
+            f"{summary['size']} images ({summary['split']}, seed {summary['seed']}) in "
+            f"{summary['out']}; fingerprint {summary['fingerprint']}; {summary['wall_s']} s"
+        )
+    return 0
+
+
+def _run_train(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+    from pathlib import Path
+
+    import numpy as np
+
+    from grasp_sim.dataset import load_dataset
+    from grasp_sim.exceptions import GraspSimError, OutputDirError
+    from grasp_sim.training import TrainSettings, train_feature_set
+
+    if not 0 < args.fraction < 1:
+        raise GraspSimError(f"--fraction must be in (0, 1), got {args.fraction}")
+    names = _feature_names(args.features)
+    ds = load_dataset(args.data)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputDirError(f"cannot write to {out}: {exc.strerror or exc}") from exc
+    settings = TrainSettings(fraction=args.fraction)
+    if args.pixels_per_image:
+        settings = replace(settings, pixels_per_image=args.pixels_per_image)
+    provenance = {"train_seed": args.seed, "command": "grasp-sim " + " ".join(sys.argv[1:])}
+    results = []
+    for name in names:
+        # A fresh generator per set: every set trains on the same images and pixels.
+        clf, metrics = train_feature_set(
+            ds, name, settings=settings, rng=np.random.default_rng(args.seed), metadata=provenance
+        )
+        path = out / f"{name}.npz"
+        clf.save(path)
+        results.append({**metrics.to_dict(), "model": str(path)})
+        if not args.json:
+            print(
+                f"{name:7s} dim {metrics.dim:3d}  held-out accuracy {metrics.accuracy:.3f}  "
+                f"ROC-AUC {metrics.roc_auc:.3f}  ({metrics.n_train_images} train / "
+                f"{metrics.n_heldout_images} held-out images, fit {metrics.fit_s:.1f} s) -> {path}"
+            )
+    if args.json:
+        print(json.dumps(results))
+    return 0
+
+
+def _run_bench_dataset(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from grasp_sim.dataset import generate
+
+    counts = [int(w) for w in args.workers.split(",")]
+    rows = []
+    for workers in counts:
+        with tempfile.TemporaryDirectory(prefix="grasp-sim-bench-") as tmp:
+            t0 = time.perf_counter()
+            generate(tmp, per_class=1, classes=None, seed=1000 + workers, workers=workers)
+            first = time.perf_counter() - t0  # 9 images: includes worker start-up
+            n = max(args.images, 1)
+            per_class = -(-n // 9)
+            t0 = time.perf_counter()
+            ds = generate(tmp + "/b", per_class=per_class, seed=2000 + workers, workers=workers)
+            wall = time.perf_counter() - t0
+        rows.append(
+            {
+                "workers": workers,
+                "images": len(ds),
+                "wall_s": round(wall, 2),
+                "images_per_s": round(len(ds) / wall, 3),
+                "warmup_9_images_s": round(first, 2),
+            }
+        )
+        if not args.json:
+            r = rows[-1]
+            print(
+                f"workers {workers}: {r['images']} images in {r['wall_s']} s = "
+                f"{r['images_per_s']} images/s (640x480, incl. worker start-up)"
+            )
+    if args.json:
+        print(json.dumps(rows))
+    return 0
+
+
+def _run_bench_train(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from grasp_sim.dataset import load_dataset
+    from grasp_sim.training import TrainSettings, train_feature_set
+
+    ds = load_dataset(args.data)
+    rows = []
+    for name in _feature_names(args.features):
+        t0 = time.perf_counter()
+        _, m = train_feature_set(
+            ds, name, settings=TrainSettings(fraction=args.fraction), rng=np.random.default_rng(0)
+        )
+        total = time.perf_counter() - t0
+        rows.append({**m.to_dict(), "total_s": round(total, 2)})
+        if not args.json:
+            print(
+                f"{name:7s} dim {m.dim:3d}: features {m.features_s:.1f} s, fit {m.fit_s:.1f} s, "
+                f"evaluation {m.eval_s:.1f} s, total {total:.1f} s on {m.n_train_images} images"
+            )
+    if args.json:
+        print(json.dumps(rows))
+    return 0

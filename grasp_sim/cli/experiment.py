@@ -1,0 +1,164 @@
+"""``grasp-sim experiment``, ``grasp-sim report`` and ``grasp-sim bench experiment``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+DEFAULT_RUNS_DIR = Path("runs")
+BENCH_CONFIG = "smoke"
+BENCH_TRIALS = 4  # per object x feature set of the bench config
+BENCH_WORKERS = (1, 2)
+
+
+def register(commands: Any, bench: Any) -> None:
+    """Adds the experiment, report and bench experiment commands."""
+    p = commands.add_parser(
+        "experiment",
+        help="many grasp trials over feature sets x objects, tallied",
+        description="Runs grasp trials over feature sets x objects x seeded trials in parallel,"
+        " appends each to DIR/trials.jsonl and writes the report (summary.md, summary.csv,"
+        " success.png). With no CONFIG: the paper's robot validation (experiments/default.toml).",
+    )
+    p.add_argument(
+        "config",
+        nargs="?",
+        metavar="CONFIG",
+        help="TOML config, or the name of a shipped one in experiments/ (default: default)",
+    )
+    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default: runs/<name>)")
+    p.add_argument("--trials", type=_positive, metavar="N", help="trials per object x features")
+    p.add_argument(
+        "--workers", type=_positive, metavar="W", help="parallel workers (default: cores)"
+    )
+    p.add_argument("--backend", choices=("process", "ray"), default="process")
+    p.add_argument("--address", metavar="ADDR", help="Ray cluster address (with --backend ray)")
+    p.add_argument("--resume", action="store_true", help="run only the trials DIR lacks")
+    p.add_argument("--timeout", type=float, metavar="S", help="time limit of one trial [s]")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_experiment)
+
+    p = commands.add_parser(
+        "report",
+        help="rebuild an experiment's summary from its log",
+        description="Rebuilds summary.md, summary.csv and success.png of DIR from"
+        " DIR/trials.jsonl and prints the summary table.",
+    )
+    p.add_argument("dir", type=Path, metavar="DIR", help="an experiment output folder")
+    p.set_defaults(func=_run_report)
+
+    p = bench.add_parser(
+        "experiment",
+        help="experiment throughput with 1 and 2 workers",
+        description="Runs the same small experiment with 1 and with 2 workers; reports trials/s.",
+    )
+    p.add_argument("--config", default=BENCH_CONFIG, help=f"config (default: {BENCH_CONFIG})")
+    p.add_argument("--trials", type=_positive, default=BENCH_TRIALS, metavar="N")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_run_bench)
+
+
+def _run_experiment(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from tqdm import tqdm
+
+    from grasp_sim.exceptions import ConfigError
+    from grasp_sim.experiments import format_table, load_config, run_experiment, write_report
+
+    config = load_config(args.config)
+    if args.trials:
+        config = config.with_trials(args.trials)
+    if args.timeout is not None:
+        if not args.timeout > 0:
+            raise ConfigError(f"--timeout must be positive, not {args.timeout}")
+        config = dataclasses.replace(config, timeout_s=args.timeout)
+    out = args.out or DEFAULT_RUNS_DIR / config.name
+    bar: list[tqdm] = []
+    tally = {"done": 0, "ok": 0}
+
+    def on_record(record: dict[str, Any], done: int, total: int) -> None:
+        if not bar:
+            bar.append(tqdm(total=total, initial=done - 1, unit="trial", file=sys.stderr))
+        tally["done"] += 1
+        tally["ok"] += bool(record.get("success"))
+        bar[0].set_postfix_str(f"success {100 * tally['ok'] / tally['done']:.0f}%")
+        bar[0].update(1)
+
+    try:
+        result = run_experiment(
+            config,
+            out,
+            workers=args.workers,
+            backend=args.backend,
+            address=args.address,
+            resume=args.resume,
+            on_record=None if args.quiet else on_record,
+        )
+    finally:
+        if bar:
+            bar[0].close()
+    summary = write_report(out)
+    print(format_table(summary))
+    print(
+        f"\n{result.ran} trial(s) run, {result.resumed} resumed, in {result.wall_s:.1f} s;"
+        f" report: {out}/summary.md, {out}/summary.csv, {out}/success.png"
+    )
+    return 0
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    from grasp_sim.experiments import format_table, write_report
+
+    summary = write_report(args.dir)
+    print(format_table(summary))
+    print(f"\nreport: {args.dir}/summary.md, {args.dir}/summary.csv, {args.dir}/success.png")
+    return 0
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    from grasp_sim.experiments import load_config, run_experiment
+
+    config = load_config(args.config).with_trials(args.trials)
+    results = {}
+    for workers in BENCH_WORKERS:
+        with tempfile.TemporaryDirectory(prefix="grasp-sim-bench-") as tmp:
+            run = run_experiment(config, Path(tmp) / "run", workers=workers)
+        errors = sum(r.get("failure") == "error" for r in run.records)
+        results[workers] = {
+            "trials": run.ran,
+            "errors": errors,
+            "wall_s": round(run.wall_s, 3),
+            "trials_per_s": round(run.ran / run.wall_s, 4),
+        }
+    base, top = results[BENCH_WORKERS[0]], results[BENCH_WORKERS[-1]]
+    scaling = top["trials_per_s"] / base["trials_per_s"]
+    report = {
+        "config": config.name,
+        "workers": {str(w): r for w, r in results.items()},
+        "scaling": round(scaling, 3),
+    }
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        for w, r in results.items():
+            print(
+                f"{w} worker(s): {r['trials']} trials in {r['wall_s']:.1f} s ="
+                f" {r['trials_per_s']:.3f} trials/s ({r['errors']} errors)"
+            )
+        print(f"scaling {BENCH_WORKERS[-1]} vs {BENCH_WORKERS[0]} worker(s): {scaling:.2f}x")
+    return 0
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, not {value}")
+    return value

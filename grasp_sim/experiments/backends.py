@@ -1,0 +1,264 @@
+"""Where trials run: a local process pool, or Ray (a local instance or a cluster).
+
+Both backends call :func:`execute_trial` in their workers and yield one record per trial
+as it finishes, in completion order. A trial that raises, hangs past its time limit or
+kills its worker yields an error record (``failure="error"``, ``error`` = the reason) and
+the others go on. Records do not depend on the backend: a trial's seed is fixed by the
+plan, and each record goes through a JSON round trip in the worker.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import importlib
+import logging
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import Any
+
+from grasp_sim.exceptions import ConfigError
+from grasp_sim.experiments.config import Trial
+from grasp_sim.experiments.stats import ERROR, STAGES
+
+BACKENDS = ("process", "ray")
+# One BLAS/OpenMP thread a worker: the workers already fill the cores.
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+_RAY_POLL_S = 0.5  # how often the Ray loop looks for overdue trials
+
+_trial_fns: dict[str, Callable[[dict], dict]] = {}
+
+
+def default_workers() -> int:
+    """One worker per core this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def resolve_trial_fn(path: str) -> Callable[[dict], dict]:
+    """Imports the trial callable ``"module:function"``.
+
+    Raises:
+        ConfigError: The module or function cannot be imported.
+    """
+    if path not in _trial_fns:
+        module_name, _, attr = path.partition(":")
+        try:
+            fn = getattr(importlib.import_module(module_name), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"trial function {path!r} cannot be imported: {exc}") from None
+        if not callable(fn):
+            raise ConfigError(f"trial function {path!r} is not callable")
+        _trial_fns[path] = fn
+    return _trial_fns[path]
+
+
+def error_record(trial: Trial, reason: str, elapsed_s: float | None = None) -> dict[str, Any]:
+    """The record of a trial that ran to no outcome (DESIGN.md keys, ``failure="error"``)."""
+    timings = dict.fromkeys(STAGES)
+    timings["total_s"] = elapsed_s
+    return {
+        "object": trial.object,
+        "features": trial.features,
+        "seed": trial.seed,
+        "trial": trial.index,
+        "success": False,
+        "failure": ERROR,
+        "error": reason,
+        "grasp_pixel": None,
+        "grasp_point_world": None,
+        "grasp_point_error_m": None,
+        "lift_m": None,
+        "timings": timings,
+    }
+
+
+def execute_trial(trial_fn: str, trial: Trial, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """Runs one trial in a worker and returns its record, an error record if it raises.
+
+    The record gets the trial's index (``"trial"``) and is round-tripped through JSON, so
+    what the log holds is exactly what every backend returns.
+    """
+    import json
+
+    start = time.perf_counter()
+    try:
+        record = dict(resolve_trial_fn(trial_fn)(trial.payload(settings)))
+        record["trial"] = trial.index
+        record = json.loads(json.dumps(record, allow_nan=False))
+    except Exception as exc:  # noqa: BLE001 - any failure of a trial is its record, not ours
+        return error_record(trial, _describe(exc), time.perf_counter() - start)
+    if (record.get("object"), record.get("features"), record.get("seed")) != (
+        trial.object,
+        trial.features,
+        trial.seed,
+    ):
+        reason = "the record names another trial than the one run"
+        return error_record(trial, reason, time.perf_counter() - start)
+    return record
+
+
+def run_process(
+    trials: Sequence[Trial],
+    *,
+    trial_fn: str,
+    settings: Mapping[str, Any],
+    workers: int,
+    timeout_s: float,
+) -> Iterator[dict[str, Any]]:
+    """Runs trials on a local pool of ``workers`` processes; yields records as they finish.
+
+    Pebble's pool, unlike the standard library's, kills and replaces one worker whose task
+    runs past its timeout or dies, without breaking the rest of the pool. Workers are
+    spawned, not forked: a forked MuJoCo/EGL context is not safe to use.
+    """
+    from concurrent.futures.process import BrokenProcessPool
+
+    from pebble import ProcessExpired, ProcessPool
+
+    with _environ(WORKER_ENV):
+        pool = ProcessPool(max_workers=workers, context=multiprocessing.get_context("spawn"))
+        try:
+            futures = {
+                pool.schedule(execute_trial, args=(trial_fn, t, settings), timeout=timeout_s): t
+                for t in trials
+            }
+            for future in concurrent.futures.as_completed(futures):
+                trial = futures[future]
+                try:
+                    yield future.result()
+                except concurrent.futures.TimeoutError:
+                    yield error_record(trial, f"timed out after {timeout_s:g} s", timeout_s)
+                except ProcessExpired as exc:
+                    yield error_record(trial, f"worker died ({_exit_reason(exc.exitcode)})")
+                except BrokenProcessPool as exc:
+                    # Workers that die with no trial (at start-up, say): no trial is to blame,
+                    # and logging every trial as an error would hide them from --resume.
+                    raise RuntimeError(f"the worker pool broke down: {exc}") from exc
+                except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
+                    yield error_record(trial, _describe(exc))
+        finally:
+            pool.stop()
+            pool.join()
+
+
+def run_ray(
+    trials: Sequence[Trial],
+    *,
+    trial_fn: str,
+    settings: Mapping[str, Any],
+    workers: int | None,
+    timeout_s: float,
+    address: str | None = None,
+) -> Iterator[dict[str, Any]]:
+    """Runs trials as Ray tasks; yields records as they finish.
+
+    Args:
+        address: A Ray cluster's address; None starts a local Ray with ``workers`` CPUs.
+        workers: Trials in flight at once (default: the cluster's CPUs).
+
+    At most ``workers`` tasks are in flight, so a task starts when it is submitted and
+    its time limit can be counted from then.
+    """
+    ray = import_ray()
+    started_here = not ray.is_initialized()
+    if started_here:
+        env = dict(WORKER_ENV)
+        if address is None:
+            # A local Ray's workers must import what this process imports (a test's
+            # trial module, say); a cluster's must bring their own.
+            env["PYTHONPATH"] = os.pathsep.join(_extra_sys_path())
+        try:
+            ray.init(
+                address=address,
+                num_cpus=workers if address is None else None,
+                include_dashboard=False,
+                log_to_driver=False,
+                logging_level=logging.ERROR,
+                runtime_env={"env_vars": env},
+            )
+        except (ConnectionError, ValueError, RuntimeError) as exc:
+            where = f"the Ray cluster at {address!r}" if address else "a local Ray"
+            raise ConfigError(f"cannot start or reach {where}: {_describe(exc)}") from None
+    try:
+        slots = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        remote = ray.remote(num_cpus=1, max_retries=0)(execute_trial)
+        queue = deque(trials)
+        pending: dict[Any, tuple[Trial, float]] = {}
+        while queue or pending:
+            while queue and len(pending) < slots:
+                trial = queue.popleft()
+                pending[remote.remote(trial_fn, trial, dict(settings))] = (trial, time.monotonic())
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=_RAY_POLL_S)
+            for ref in ready:
+                trial, _ = pending.pop(ref)
+                try:
+                    yield ray.get(ref)
+                except ray.exceptions.WorkerCrashedError:
+                    yield error_record(trial, "worker died")
+                except ray.exceptions.RayError as exc:
+                    yield error_record(trial, _describe(exc))
+            now = time.monotonic()
+            for ref, (trial, start) in list(pending.items()):
+                if now - start > timeout_s:
+                    ray.cancel(ref, force=True)
+                    del pending[ref]
+                    yield error_record(trial, f"timed out after {timeout_s:g} s", timeout_s)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def import_ray() -> Any:
+    """Imports Ray, the optional extra of the ``ray`` backend.
+
+    Raises:
+        ConfigError: Ray is not installed.
+    """
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError(
+            "the ray backend needs Ray: pip install 'grasp-sim[ray]' (or use --backend process)"
+        ) from None
+    return ray
+
+
+def _describe(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {lines[-1] if lines else ''}".rstrip(": ")
+
+
+def _exit_reason(exitcode: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        with contextlib.suppress(ValueError):
+            return f"killed by {signal.Signals(-exitcode).name}"
+    return f"exit code {exitcode}"
+
+
+def _extra_sys_path() -> list[str]:
+    # The entries a fresh interpreter of this environment would not have on its own.
+    prefixes = {sys.prefix, sys.base_prefix, sys.exec_prefix}
+    return [
+        p
+        for p in sys.path
+        if p and os.path.isdir(p) and not any(p.startswith(pre) for pre in prefixes)
+    ]
+
+
+@contextlib.contextmanager
+def _environ(values: Mapping[str, str]) -> Iterator[None]:
+    """Sets environment variables (unless set already) for the workers started inside."""
+    added = {k: v for k, v in values.items() if k not in os.environ}
+    os.environ.update(added)
+    try:
+        yield
+    finally:
+        for key in added:
+            os.environ.pop(key, None)

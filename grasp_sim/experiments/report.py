@@ -1,0 +1,243 @@
+"""The report of an experiment folder, rebuilt from its log alone.
+
+Writes ``summary.md`` (tables), ``summary.csv`` (one row per feature set, over all objects
+and per object) and ``success.png`` (success rates with Wilson 95% bars).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from grasp_sim.exceptions import OutputDirError
+from grasp_sim.experiments.runner import EXPERIMENT_FILE, read_log, stored_config
+from grasp_sim.experiments.stats import (
+    ALL,
+    CONFIDENCE,
+    REFERENCE,
+    STAGES,
+    Summary,
+    Tally,
+    summarize,
+)
+
+SUMMARY_MD = "summary.md"
+SUMMARY_CSV = "summary.csv"
+SUCCESS_PNG = "success.png"
+SIGNIFICANCE = 0.05  # p below this is flagged with * in the tables
+
+
+def build_summary(out_dir: str | Path) -> Summary:
+    """Tallies the log of an experiment folder (report order from ``experiment.json``).
+
+    Raises:
+        OutputDirError: No log, or no record in it.
+    """
+    out_dir = Path(out_dir)
+    records = read_log(out_dir)
+    if not records:
+        raise OutputDirError(f"{out_dir} holds no trial records (no {out_dir / 'trials.jsonl'})")
+    features: Sequence[str] = ()
+    objects: Sequence[str] = ()
+    if (out_dir / EXPERIMENT_FILE).exists():
+        config = stored_config(out_dir)
+        features, objects = config.features, config.objects
+    return summarize(records, features=features, objects=objects)
+
+
+def write_report(out_dir: str | Path, summary: Summary | None = None) -> Summary:
+    """Writes summary.md, summary.csv and success.png into ``out_dir``.
+
+    Args:
+        out_dir: An experiment folder.
+        summary: Its summary (default: :func:`build_summary` of ``out_dir``).
+    """
+    out_dir = Path(out_dir)
+    summary = summary or build_summary(out_dir)
+    (out_dir / SUMMARY_MD).write_text(format_markdown(summary), encoding="utf-8")
+    write_csv(summary, out_dir / SUMMARY_CSV)
+    plot_success(summary, out_dir / SUCCESS_PNG)
+    return summary
+
+
+def format_table(summary: Summary) -> str:
+    """The headline table: success per feature set over all objects, tested against full."""
+    level = round(CONFIDENCE * 100)
+    rows = [
+        [
+            t.features,
+            f"{t.successes}/{t.trials}",
+            _pct(t.rate),
+            _interval(t),
+            _signed_pct(t.diff_vs_full),
+            _p(t.p_vs_full),
+            str(t.errors),
+        ]
+        for t in (summary.overall[fs] for fs in summary.features)
+    ]
+    head = ["features", "success", "rate", f"{level}% CI", "vs full", "p (Fisher)", "errors"]
+    return _markdown_table(head, rows)
+
+
+def format_markdown(summary: Summary) -> str:
+    """The whole report as Markdown."""
+    level = round(CONFIDENCE * 100)
+    per_object = [
+        [obj] + [_cell(summary.cells[obj, fs]) for fs in summary.features]
+        for obj in summary.objects
+    ]
+    failures = [
+        [fs] + [str(summary.overall[fs].failures.get(code, 0)) for code in summary.failure_codes]
+        for fs in summary.features
+    ]
+    timings = [
+        [fs] + [_seconds(summary.overall[fs].median_s.get(stage, math.nan)) for stage in STAGES]
+        for fs in summary.features
+    ]
+    parts = [
+        "# Grasp experiment summary",
+        "",
+        f"{summary.records} trial records. Success rates with Wilson {level}% intervals;"
+        f" each feature set is compared with `{REFERENCE}` by a two-sided Fisher exact test"
+        f" (* p < {SIGNIFICANCE}). Trials recorded as errors are left out of the rates.",
+        "",
+        "## Success per feature set",
+        "",
+        format_table(summary),
+        "",
+        "## Success per object and feature set",
+        "",
+        "successes/trials and the interval; * differs from `full` on that object.",
+        "",
+        _markdown_table(["object", *summary.features], per_object),
+        "",
+        "## Failure codes per feature set",
+        "",
+        _markdown_table(["features", *summary.failure_codes], failures)
+        if summary.failure_codes
+        else "No failures.",
+        "",
+        "## Median time per stage [s]",
+        "",
+        _markdown_table(["features", *STAGES], timings),
+        "",
+    ]
+    return "\n".join(parts)
+
+
+def write_csv(summary: Summary, path: Path) -> None:
+    """One row per (object or ``all``) x feature set; failure counts as ``fail_<code>``."""
+    head = [
+        "object",
+        "features",
+        "trials",
+        "successes",
+        "success_rate",
+        "ci95_low",
+        "ci95_high",
+        "diff_vs_full",
+        "p_fisher_vs_full",
+        "errors",
+        *(f"fail_{code}" for code in summary.failure_codes),
+        *(f"median_{stage}" for stage in STAGES),
+    ]
+    tallies = [summary.overall[fs] for fs in summary.features] + [
+        summary.cells[obj, fs] for obj in summary.objects for fs in summary.features
+    ]
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(head)
+        for t in tallies:
+            writer.writerow(
+                [
+                    t.object,
+                    t.features,
+                    t.trials,
+                    t.successes,
+                    _num(t.rate),
+                    _num(t.ci_low),
+                    _num(t.ci_high),
+                    _num(t.diff_vs_full),
+                    _num(t.p_vs_full),
+                    t.errors,
+                    *(t.failures.get(code, 0) for code in summary.failure_codes),
+                    *(_num(t.median_s.get(stage, math.nan)) for stage in STAGES),
+                ]
+            )
+
+
+def plot_success(summary: Summary, path: Path) -> None:
+    """Grouped bars: success rate per object (and over all) per feature set, Wilson bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # headless: no display, files only
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    groups = [*summary.objects, ALL]
+    n_fs = len(summary.features)
+    width = 0.8 / n_fs
+    x = np.arange(len(groups))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(groups) * max(1, n_fs) / 3), 4.0))
+    for i, fs in enumerate(summary.features):
+        tallies = [summary.overall[fs] if g == ALL else summary.cells[g, fs] for g in groups]
+        rate = np.array([t.rate for t in tallies], dtype=float)
+        low = np.array([t.ci_low for t in tallies], dtype=float)
+        high = np.array([t.ci_high for t in tallies], dtype=float)
+        yerr = np.nan_to_num(np.vstack([rate - low, high - rate]))
+        ax.bar(x + (i - (n_fs - 1) / 2) * width, np.nan_to_num(rate), width, label=fs)
+        ax.errorbar(
+            x + (i - (n_fs - 1) / 2) * width,
+            np.nan_to_num(rate),
+            yerr=yerr,
+            fmt="none",
+            ecolor="black",
+            elinewidth=0.8,
+            capsize=2,
+        )
+    ax.set_xticks(x, [g.replace("_", " ") for g in groups], rotation=20, ha="right")
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel(f"grasp success (Wilson {round(CONFIDENCE * 100)}% CI)")
+    ax.legend(ncols=min(n_fs, 6), fontsize="small", loc="upper center", bbox_to_anchor=(0.5, 1.15))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _markdown_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _cell(t: Tally) -> str:
+    if not t.trials:
+        return f"- ({t.errors} errors)" if t.errors else "-"
+    star = "*" if t.p_vs_full < SIGNIFICANCE else ""
+    return f"{t.successes}/{t.trials} {_interval(t)}{star}"
+
+
+def _interval(t: Tally) -> str:
+    return "-" if math.isnan(t.ci_low) else f"[{t.ci_low:.2f}, {t.ci_high:.2f}]"
+
+
+def _pct(x: float) -> str:
+    return "-" if math.isnan(x) else f"{100 * x:.0f}%"
+
+
+def _signed_pct(x: float) -> str:
+    return "-" if math.isnan(x) else f"{100 * x:+.0f} pts"
+
+
+def _p(p: float) -> str:
+    return "-" if math.isnan(p) else f"{p:.3f}{'*' if p < SIGNIFICANCE else ''}"
+
+
+def _seconds(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:.3f}"
+
+
+def _num(x: float) -> str:
+    return "" if math.isnan(x) else f"{x:.6g}"

@@ -1,0 +1,280 @@
+"""Runs an experiment's grid into an output folder: resumable, append-only, crash-safe.
+
+The folder holds ``experiment.json`` (the config, so a folder of another experiment is
+refused before any trial) and ``trials.jsonl`` (one episode record a line, appended and
+fsync'ed as each trial finishes). A kill at any moment loses at most the trials in flight;
+a half-written last line is dropped on resume.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from grasp_sim.exceptions import ConfigError, OutputDirError
+from grasp_sim.experiments import backends
+from grasp_sim.experiments.config import ExperimentConfig, Trial, parse_config, validate_names
+
+EXPERIMENT_FILE = "experiment.json"
+LOG_FILE = "trials.jsonl"
+FORMAT = "grasp_sim.experiment/1"
+
+OnRecord = Callable[[Mapping[str, Any], int, int], None]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What :func:`run_experiment` did.
+
+    Attributes:
+        out_dir: The output folder.
+        records: Every record of the grid, in plan order (resumed ones included).
+        ran: Trials run now.
+        resumed: Trials found in the log and not run again.
+        wall_s: Wall-clock time of the run [s].
+    """
+
+    out_dir: Path
+    records: tuple[dict[str, Any], ...]
+    ran: int
+    resumed: int
+    wall_s: float
+
+
+def run_experiment(
+    config: ExperimentConfig,
+    out_dir: str | Path,
+    *,
+    workers: int | None = None,
+    backend: str = "process",
+    address: str | None = None,
+    resume: bool = False,
+    on_record: OnRecord | None = None,
+    check_names: bool = True,
+) -> RunResult:
+    """Runs every trial of ``config`` not yet in ``out_dir``'s log.
+
+    Args:
+        config: The experiment.
+        out_dir: Output folder (created if missing).
+        workers: Parallel workers (default: one per core, at most one per trial).
+        backend: ``"process"`` or ``"ray"``.
+        address: Ray cluster address (``ray`` backend only; None = a local Ray).
+        resume: Continue the experiment already in ``out_dir``.
+        on_record: Called after each record is logged with (record, done, total).
+        check_names: Check object and feature-set names before any trial.
+
+    Raises:
+        ConfigError: Unknown backend, bad worker count, trial function not importable.
+        UnknownNameError: An unknown object or feature set.
+        OutputDirError: ``out_dir`` holds another experiment, or this one without ``resume``.
+    """
+    if backend not in backends.BACKENDS:
+        raise ConfigError(f"unknown backend {backend!r}; known: {', '.join(backends.BACKENDS)}")
+    if workers is not None and workers < 1:
+        raise ConfigError(f"workers must be >= 1, not {workers}")
+    if address is not None and backend != "ray":
+        raise ConfigError("--address needs --backend ray")
+    if check_names:
+        validate_names(config)
+    backends.resolve_trial_fn(config.trial_fn)
+    if backend == "ray":
+        backends.import_ray()
+    out_dir = Path(out_dir)
+    done = prepare_out_dir(config, out_dir, resume=resume)
+
+    start = time.perf_counter()
+    plan = config.plan()
+    todo = [t for t in plan if t.key not in done]
+    if workers is None and address is None:
+        workers = min(backends.default_workers(), max(1, len(todo)))
+    count, total = len(plan) - len(todo), len(plan)
+    if todo:
+        records = _run_backend(
+            todo, config=config, backend=backend, workers=workers, address=address
+        )
+        with contextlib.closing(records), open_log(out_dir) as log:
+            for record in records:
+                log.append(record)
+                done[record["object"], record["features"], record["trial"]] = record
+                count += 1
+                if on_record is not None:
+                    on_record(record, count, total)
+    return RunResult(
+        out_dir=out_dir,
+        records=tuple(done[t.key] for t in plan),
+        ran=len(todo),
+        resumed=len(plan) - len(todo),
+        wall_s=time.perf_counter() - start,
+    )
+
+
+def prepare_out_dir(
+    config: ExperimentConfig, out_dir: Path, *, resume: bool
+) -> dict[tuple[str, str, int], dict[str, Any]]:
+    """Checks ``out_dir`` against ``config``, records the config, reads the log.
+
+    Returns:
+        The logged records of ``config``'s grid by trial key.
+
+    Raises:
+        OutputDirError: See :func:`run_experiment`.
+    """
+    path = out_dir / EXPERIMENT_FILE
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputDirError(f"{out_dir} is not a folder")
+    if path.exists():
+        ours, theirs = config.identity(), stored_config(out_dir).identity()
+        if theirs != ours:
+            differ = sorted(k for k in ours if ours[k] != theirs.get(k))
+            raise OutputDirError(
+                f"{out_dir} holds a different experiment (it differs in {', '.join(differ)});"
+                " choose another --out"
+            )
+    elif out_dir.is_dir() and any(out_dir.iterdir()):
+        raise OutputDirError(f"{out_dir} is not empty and holds no {EXPERIMENT_FILE}")
+    logged = read_log(out_dir) if path.exists() else []
+    if logged and not resume:
+        raise OutputDirError(
+            f"{out_dir} already holds {len(logged)} trial(s) of this experiment;"
+            " pass --resume to finish it, or choose another --out"
+        )
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _write_json_atomic(path, {"format": FORMAT, "config": config.to_dict()})
+    except OSError as exc:
+        raise OutputDirError(f"cannot write to {out_dir}: {exc}") from None
+    keys = {t.key for t in config.plan()}
+    done: dict[tuple[str, str, int], dict[str, Any]] = {}
+    for record in logged:
+        key = (record["object"], record["features"], record["trial"])
+        if key in keys:
+            done.setdefault(key, record)
+    return done
+
+
+def stored_config(out_dir: str | Path) -> ExperimentConfig:
+    """The config recorded in an output folder's ``experiment.json``.
+
+    Raises:
+        OutputDirError: Missing, not an experiment file, or no valid config in it.
+    """
+    stored = read_experiment(out_dir)
+    try:
+        return parse_config(stored.get("config", {}))
+    except ConfigError as exc:
+        raise OutputDirError(f"{out_dir}/{EXPERIMENT_FILE} holds no valid config: {exc}") from None
+
+
+def read_experiment(out_dir: str | Path) -> dict[str, Any]:
+    """Reads ``experiment.json`` of an output folder.
+
+    Raises:
+        OutputDirError: Missing or not an experiment file.
+    """
+    path = Path(out_dir) / EXPERIMENT_FILE
+    try:
+        stored = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise OutputDirError(f"{out_dir} holds no {EXPERIMENT_FILE}") from None
+    except (OSError, ValueError) as exc:
+        raise OutputDirError(f"cannot read {path}: {exc}") from None
+    if not isinstance(stored, dict) or stored.get("format") != FORMAT:
+        raise OutputDirError(f"{path} is not a grasp_sim experiment file")
+    return stored
+
+
+def read_log(out_dir: str | Path) -> list[dict[str, Any]]:
+    """Reads ``trials.jsonl``, ignoring a half-written last line (a killed run's).
+
+    Raises:
+        OutputDirError: A line other than the last is not a record.
+    """
+    path = Path(out_dir) / LOG_FILE
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return []
+    except (OSError, UnicodeDecodeError) as exc:
+        raise OutputDirError(f"cannot read {path}: {exc}") from None
+    lines = text.split("\n")
+    if not text.endswith("\n"):
+        lines = lines[:-1]  # cut short by a kill: the trial runs again
+    records = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except ValueError:
+            raise OutputDirError(f"{path}, line {number}: not a JSON record") from None
+        if not isinstance(record, dict) or not {"object", "features", "trial"} <= set(record):
+            raise OutputDirError(f"{path}, line {number}: not a trial record")
+        records.append(record)
+    return records
+
+
+class TrialLog:
+    """Appends records to ``trials.jsonl``, each flushed to disk before the next."""
+
+    def __init__(self, path: Path):
+        self._file = open(path, "a+b")  # noqa: SIM115 - closed by close()
+        self._drop_partial_line()
+
+    def append(self, record: Mapping[str, Any]) -> None:
+        """Appends one record as a JSON line and fsyncs it."""
+        line = json.dumps(record, separators=(",", ":")) + "\n"
+        self._file.write(line.encode("utf-8"))
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        """Closes the file."""
+        self._file.close()
+
+    def _drop_partial_line(self) -> None:
+        # A line cut short by a kill would glue itself to the next record: cut it off.
+        size = self._file.seek(0, os.SEEK_END)
+        if size == 0:
+            return
+        self._file.seek(0)
+        data = self._file.read()
+        if not data.endswith(b"\n"):
+            self._file.truncate(data.rfind(b"\n") + 1)
+            self._file.seek(0, os.SEEK_END)
+
+
+@contextlib.contextmanager
+def open_log(out_dir: Path) -> Iterator[TrialLog]:
+    """The trial log of ``out_dir``, open for appending."""
+    log = TrialLog(out_dir / LOG_FILE)
+    try:
+        yield log
+    finally:
+        log.close()
+
+
+def _run_backend(
+    todo: list[Trial],
+    *,
+    config: ExperimentConfig,
+    backend: str,
+    workers: int | None,
+    address: str | None,
+) -> Iterator[dict[str, Any]]:
+    common = dict(trial_fn=config.trial_fn, settings=config.settings(), timeout_s=config.timeout_s)
+    if backend == "ray":
+        return backends.run_ray(todo, workers=workers, address=address, **common)
+    return backends.run_process(todo, workers=workers or 1, **common)
+
+
+def _write_json_atomic(path: Path, data: Mapping[str, Any]) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)

@@ -1,0 +1,236 @@
+"""Training the grasp-point classifiers on a rendered dataset (paper V.A: 20% of the images).
+
+Images are split per class into a training fraction and the held-out rest. From each
+training image a class-balanced sample of labelled pixels is drawn (half good grasping
+points, half not); a share of the bad ones comes from the object itself outside its grasp
+region, so the classifier learns what makes a handle or a rim different from the rest of a
+mug, not only an object from the table. The same generator state gives every feature set
+the same images and pixels, so their scores compare like for like.
+
+Held-out scores: accuracy at P = 0.5 and ROC-AUC on pixels sampled the same way from the
+held-out images, plus ``roc_auc_object``: good versus other pixels of the object only.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from grasp_sim.dataset import Dataset
+from grasp_sim.vision import GraspClassifier, fit, get_feature_set, materialize, sample_pixels
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """How pixels are sampled for training and evaluation.
+
+    Attributes:
+        fraction: Share of each class's images trained on (paper: 0.2).
+        pixels_per_image: Labelled pixels drawn from each training image.
+        hard_negative_share: Share of the bad pixels drawn from the object outside its
+            grasp region (the rest from anywhere else in the image).
+        eval_pixels_per_image: Pixels drawn from each held-out image.
+        max_eval_images: Held-out images scored at most (a stratified subset), for speed.
+    """
+
+    fraction: float = 0.2
+    pixels_per_image: int = 400
+    hard_negative_share: float = 0.5
+    eval_pixels_per_image: int = 400
+    max_eval_images: int = 300
+
+
+@dataclass(frozen=True)
+class TrainMetrics:
+    """Sizes, times [s] and held-out scores of one training run."""
+
+    feature_set: str
+    dim: int
+    n_train_images: int
+    n_heldout_images: int
+    n_train_pixels: int
+    n_eval_pixels: int
+    accuracy: float
+    roc_auc: float
+    roc_auc_object: float
+    features_s: float
+    fit_s: float
+    eval_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return asdict(self)
+
+
+def split_images(
+    dataset: Dataset, fraction: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Splits image indices per class: (train, held-out), each sorted.
+
+    Every class keeps at least one image on each side when it has two or more.
+    """
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"fraction must be in (0, 1), got {fraction}")
+    classes = np.array([row["class"] for row in dataset.entries])
+    train, held = [], []
+    for cls in dict.fromkeys(classes):
+        idx = rng.permutation(np.flatnonzero(classes == cls))
+        k = int(round(fraction * len(idx)))
+        k = min(max(k, 1), max(len(idx) - 1, 1))
+        train.extend(idx[:k])
+        held.extend(idx[k:])
+    return np.sort(np.array(train, int)), np.sort(np.array(held, int))
+
+
+def sample_labelled_pixels(
+    grasp: np.ndarray,
+    obj: np.ndarray,
+    n: int,
+    rng: np.random.Generator,
+    hard_negative_share: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Class-balanced labelled pixels of one image.
+
+    Args:
+        grasp: Good grasping points (H, W) bool.
+        obj: The object's silhouette (H, W) bool.
+        n: Pixels to draw.
+        rng: Random generator.
+        hard_negative_share: Share of the bad pixels taken from ``obj & ~grasp``.
+
+    Returns:
+        pixels (n, 2) int (v, u), labels (n,) int8.
+    """
+    pixels, labels = sample_pixels(grasp, n, rng)
+    negatives = np.flatnonzero(labels == 0)
+    n_hard = int(round(hard_negative_share * len(negatives)))
+    hard = obj & ~grasp
+    if n_hard and hard.any():
+        # sample_pixels puts the mask's own pixels first: the first n_hard lie on ``hard``.
+        hard_pixels, _ = sample_pixels(hard, 2 * n_hard, rng)
+        pixels[negatives[:n_hard]] = hard_pixels[:n_hard]
+    return pixels, labels
+
+
+def _features(
+    dataset: Dataset,
+    indices: np.ndarray,
+    fs_name: str,
+    n: int,
+    rng: np.random.Generator,
+    settings: TrainSettings,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Features (N, D), labels (N,) and on-object flags (N,) of pixels from the images."""
+    xs, ys, on_obj = [], [], []
+    for i in indices:
+        grasp, obj = dataset.mask(int(i)), dataset.object_mask(int(i))
+        pixels, labels = sample_labelled_pixels(grasp, obj, n, rng, settings.hard_negative_share)
+        xs.append(materialize(dataset.image(int(i)), fs_name, pixels))
+        ys.append(labels)
+        on_obj.append(obj[pixels[:, 0], pixels[:, 1]])
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(on_obj)
+
+
+def score(
+    clf: GraspClassifier, x: np.ndarray, y: np.ndarray, on_object: np.ndarray
+) -> dict[str, float]:
+    """Accuracy at P = 0.5, ROC-AUC, and ROC-AUC among on-object pixels only."""
+    from sklearn.metrics import roc_auc_score
+
+    logit = x.astype(np.float64) @ clf.theta + clf.bias
+    auc_obj = float("nan")
+    if len(np.unique(y[on_object])) == 2:
+        auc_obj = float(roc_auc_score(y[on_object], logit[on_object]))
+    return {
+        "accuracy": float(np.mean((logit >= 0) == (y == 1))),
+        "roc_auc": float(roc_auc_score(y, logit)),
+        "roc_auc_object": auc_obj,
+    }
+
+
+def train_feature_set(
+    dataset: Dataset,
+    fs_name: str,
+    *,
+    rng: np.random.Generator,
+    settings: TrainSettings = TrainSettings(),
+    metadata: dict[str, Any] | None = None,
+) -> tuple[GraspClassifier, TrainMetrics]:
+    """Fits one feature set's classifier and scores it on held-out images.
+
+    Args:
+        dataset: A (synthetic) dataset with at least two images a class.
+        fs_name: Feature set name.
+        rng: Draws the image split, the pixels and the solver seed, in that order.
+        settings: Sampling settings.
+        metadata: Extra provenance stored in the model (e.g. the command's seed).
+
+    Returns:
+        The classifier (its metadata names the dataset's seed, size and fingerprint) and
+        the metrics.
+    """
+    fs = get_feature_set(fs_name)
+    train, held = split_images(dataset, settings.fraction, rng)
+    if len(held) > settings.max_eval_images:
+        held = np.sort(rng.choice(held, settings.max_eval_images, replace=False))
+    t0 = time.perf_counter()
+    x, y, _ = _features(dataset, train, fs.name, settings.pixels_per_image, rng, settings)
+    t1 = time.perf_counter()
+    meta = {
+        "dataset": {
+            "seed": dataset.header["seed"],
+            "split": dataset.header["split"],
+            "size": len(dataset),
+            "fingerprint": dataset.fingerprint,
+            "counts": dataset.header["counts"],
+            "image_size": dataset.header["image_size"],
+        },
+        "training": {**asdict(settings), "n_train_images": len(train), "n_pixels": len(y)},
+        **(metadata or {}),
+    }
+    clf = fit(x, y, fs, rng=rng, metadata=meta)
+    t2 = time.perf_counter()
+    xe, ye, oe = _features(dataset, held, fs.name, settings.eval_pixels_per_image, rng, settings)
+    scores = score(clf, xe, ye, oe)
+    t3 = time.perf_counter()
+    metrics = TrainMetrics(
+        feature_set=fs.name,
+        dim=fs.dim,
+        n_train_images=len(train),
+        n_heldout_images=len(held),
+        n_train_pixels=len(y),
+        n_eval_pixels=len(ye),
+        accuracy=scores["accuracy"],
+        roc_auc=scores["roc_auc"],
+        roc_auc_object=scores["roc_auc_object"],
+        features_s=round(t1 - t0, 3),
+        fit_s=round(t2 - t1, 3),
+        eval_s=round(t3 - t2, 3),
+    )
+    # The held-out scores travel with the model, so a shipped file says how good it is.
+    meta["heldout"] = {k: round(v, 4) for k, v in scores.items()}
+    meta["heldout"]["n_images"] = len(held)
+    clf = GraspClassifier(
+        clf.feature_set, clf.theta, clf.bias, clf.energy, clf.fingerprint, clf.metrics, meta
+    )
+    return clf, metrics
+
+
+def evaluate(
+    clf: GraspClassifier,
+    dataset: Dataset,
+    *,
+    rng: np.random.Generator,
+    settings: TrainSettings = TrainSettings(),
+) -> dict[str, float]:
+    """Scores a classifier on every image of another dataset (e.g. the novel split)."""
+    idx = np.arange(len(dataset))
+    if len(idx) > settings.max_eval_images:
+        idx = np.sort(rng.choice(idx, settings.max_eval_images, replace=False))
+    x, y, on_obj = _features(
+        dataset, idx, clf.feature_set.name, settings.eval_pixels_per_image, rng, settings
+    )
+    return score(clf, x, y, on_obj)

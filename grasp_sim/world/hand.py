@@ -1,0 +1,73 @@
+"""The BarrettHand BH8-282 on the WAM's wrist: its names, commands and contact queries.
+
+The hand itself is part of ``assets/wam/wam.xml``: F1 and F2 spread together (0..pi) about
+axes either side of the palm, F3 is the fixed thumb opposite them; each finger's proximal
+and distal links are driven by one position servo through a tendon, with a coupling spring
+that makes the distal follow at 1/3 until the proximal is blocked (TorqueSwitch stand-in).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import mujoco
+
+HAND_ACTUATORS = ("spread", "f1_close", "f2_close", "f3_close")
+HAND_JOINTS = (
+    "f1_spread",
+    "f1_prox",
+    "f1_dist",
+    "f2_spread",
+    "f2_prox",
+    "f2_dist",
+    "f3_prox",
+    "f3_dist",
+)
+HAND_BODIES = (
+    "palm",
+    "f1_knuckle",
+    "f1_prox",
+    "f1_dist",
+    "f2_knuckle",
+    "f2_prox",
+    "f2_dist",
+    "f3_prox",
+    "f3_dist",
+)
+# Close servo target, the drive tendon length q_prox + q_dist [rad]: 140 deg proximal plus
+# the 1/3 coupled distal = 140 * 4/3 deg; the top of the actuator's ctrlrange in wam.xml.
+CLOSED = np.deg2rad(140.0) * 4.0 / 3.0
+OPEN = 0.0
+# Spread for a cylindrical power grasp: F1 and F2 side by side opposite the thumb.
+SPREAD_POWER = 0.0  # [rad]
+
+
+def hand_ctrl(close: float, spread: float = SPREAD_POWER) -> np.ndarray:
+    """Controls for the hand's four actuators.
+
+    Args:
+        close: 0 (open) .. 1 (fully closed), the same for all three fingers.
+        spread: F1/F2 spread angle [rad], 0 .. pi.
+
+    Returns:
+        (4,) ctrl values in the order of :data:`HAND_ACTUATORS`.
+    """
+    c = float(np.clip(close, 0.0, 1.0)) * CLOSED
+    return np.array([float(np.clip(spread, 0.0, np.pi)), c, c, c])
+
+
+def body_contacts(
+    model: mujoco.MjModel, data: mujoco.MjData, bodies_a: np.ndarray, body_b: int
+) -> int:
+    """Number of active contacts between any of ``bodies_a`` and the body ``body_b``."""
+    n = data.ncon
+    if n == 0:
+        return 0
+    geoms = data.contact.geom[:n]
+    b1 = model.geom_bodyid[geoms[:, 0]]
+    b2 = model.geom_bodyid[geoms[:, 1]]
+    hit = (np.isin(b1, bodies_a) & (b2 == body_b)) | (np.isin(b2, bodies_a) & (b1 == body_b))
+    return int(np.count_nonzero(hit))

@@ -1,0 +1,187 @@
+"""The right Barrett WAM with its BarrettHand: MJCF for MuJoCo, the same arm in Pinocchio.
+
+Both models come from one source, ``assets/wam/wam.xml`` (built from the WAM's standard DH
+table, see ``assets/wam/README.md``). The scene attaches :func:`build_robot` at
+``layout.ARM_BASE_POS``; after attachment every name inside gets the ``"wam/"`` prefix
+(:data:`PREFIX`), which :class:`RobotNames` and :class:`RobotHandles` apply.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+import grasp_sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+from grasp_sim.paths import ASSETS_DIR
+from grasp_sim.world import hand, layout
+
+if TYPE_CHECKING:
+    import mujoco
+    import pinocchio as pin
+    from dm_control import mjcf
+
+WAM_XML = ASSETS_DIR / "wam" / "wam.xml"
+MODEL_NAME = "wam"
+PREFIX = MODEL_NAME + "/"  # what dm_control.mjcf puts before every name on attachment
+
+ARM_JOINTS = ("j1", "j2", "j3", "j4", "j5", "j6", "j7")
+ARM_ACTUATORS = ARM_JOINTS  # one position servo per joint, named after it
+TOOL_SITE = "tool"  # grasp centre, 0.12 m out of the wrist flange
+TOOL_FRAME = TOOL_SITE  # the same point as a Pinocchio frame
+
+# Barrett's joint limits [rad] (facts.md), the same as in wam.xml.
+JOINT_LIMITS = np.array(
+    [[-2.6, 2.6], [-2.0, 2.0], [-2.8, 2.8], [-0.9, 3.1], [-4.8, 1.3], [-1.57, 1.57], [-2.95, 2.95]]
+)
+# Home: arm swung a quarter turn to the right (J1), elbow folded, hand held beside the
+# right table edge with the palm already facing +y, out of the stereo head's view (checked in
+# tests/test_robot.py by projecting the arm into the stereo cameras).
+HOME_QPOS = np.array([-1.57, 1.0, 0.0, 2.5, -1.57, -0.96, 1.23])  # [rad]
+
+
+@dataclass(frozen=True)
+class RobotNames:
+    """Names of the robot's parts in a compiled model (prefix applied)."""
+
+    prefix: str = PREFIX
+
+    def name(self, local: str) -> str:
+        """Returns ``local`` with the attachment prefix, e.g. ``"j1"`` -> ``"wam/j1"``."""
+        return self.prefix + local
+
+    @property
+    def arm_joints(self) -> tuple[str, ...]:
+        return tuple(self.name(j) for j in ARM_JOINTS)
+
+    @property
+    def arm_actuators(self) -> tuple[str, ...]:
+        return tuple(self.name(a) for a in ARM_ACTUATORS)
+
+    @property
+    def hand_actuators(self) -> tuple[str, ...]:
+        return tuple(self.name(a) for a in hand.HAND_ACTUATORS)
+
+    @property
+    def hand_bodies(self) -> tuple[str, ...]:
+        return tuple(self.name(b) for b in hand.HAND_BODIES)
+
+    @property
+    def tool_site(self) -> str:
+        return self.name(TOOL_SITE)
+
+
+@dataclass(frozen=True)
+class RobotHandles:
+    """Indices of the robot inside one compiled ``MjModel``.
+
+    Attributes:
+        qpos: (7,) qpos addresses of the arm joints.
+        dof: (7,) dof addresses of the arm joints.
+        arm_act: (7,) actuator ids of the arm servos.
+        hand_act: (4,) actuator ids: spread, f1_close, f2_close, f3_close.
+        hand_qpos: qpos addresses of the finger joints.
+        hand_dof: dof addresses of the finger joints.
+        hand_bodies: body ids of the palm and finger links.
+        tool_site: site id of the grasp centre.
+    """
+
+    qpos: np.ndarray
+    dof: np.ndarray
+    arm_act: np.ndarray
+    hand_act: np.ndarray
+    hand_qpos: np.ndarray
+    hand_dof: np.ndarray
+    hand_bodies: np.ndarray
+    tool_site: int
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel, names: RobotNames | None = None) -> RobotHandles:
+        """Looks the robot's parts up in ``model`` (raises KeyError if one is missing)."""
+        names = names or RobotNames()
+        joints = [model.joint(j) for j in names.arm_joints]
+        fingers = [model.joint(names.name(j)) for j in hand.HAND_JOINTS]
+        return cls(
+            qpos=np.array([j.qposadr[0] for j in joints]),
+            dof=np.array([j.dofadr[0] for j in joints]),
+            arm_act=np.array([model.actuator(a).id for a in names.arm_actuators]),
+            hand_act=np.array([model.actuator(a).id for a in names.hand_actuators]),
+            hand_qpos=np.array([j.qposadr[0] for j in fingers]),
+            hand_dof=np.array([j.dofadr[0] for j in fingers]),
+            hand_bodies=np.array([model.body(b).id for b in names.hand_bodies]),
+            tool_site=model.site(names.tool_site).id,
+        )
+
+
+def build_robot() -> mjcf.RootElement:
+    """Loads the WAM + BarrettHand as an MJCF element tree, ready to attach.
+
+    The asset's keyframe is dropped: once attached to a scene with other degrees of
+    freedom its qpos would be misplaced. Use :func:`reset_to_home` on the compiled model.
+
+    Returns:
+        RootElement with model name ``"wam"``, base plate at its origin, z up.
+    """
+    from dm_control import mjcf
+
+    root = mjcf.from_path(str(WAM_XML))
+    for key in root.keyframe.all_children():
+        key.remove()
+    return root
+
+
+def reset_to_home(
+    model: mujoco.MjModel, data: mujoco.MjData, handles: RobotHandles | None = None
+) -> None:
+    """Puts the arm at :data:`HOME_QPOS`, the hand open, servos holding there (then mj_forward)."""
+    import mujoco
+
+    h = handles or RobotHandles.from_model(model)
+    data.qpos[h.qpos] = HOME_QPOS
+    data.qvel[h.dof] = 0.0
+    data.qpos[h.hand_qpos] = 0.0
+    data.qvel[h.hand_dof] = 0.0
+    data.ctrl[h.arm_act] = HOME_QPOS
+    data.ctrl[h.hand_act] = hand.hand_ctrl(0.0)
+    mujoco.mj_forward(model, data)
+
+
+def base_pose() -> np.ndarray:
+    """World pose of the arm's base plate, (4, 4), from the layout."""
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    w, x, y, z = layout.ARM_BASE_QUAT
+    T[:3, :3] = Rotation.from_quat([x, y, z, w]).as_matrix()
+    T[:3, 3] = layout.ARM_BASE_POS
+    return T
+
+
+def load_pinocchio() -> tuple[pin.Model, pin.Data]:
+    """The arm in Pinocchio, from the same wam.xml, placed at the arm base in the world.
+
+    The finger joints are locked open (they do not move the tool frame). The model has the
+    7 arm joints in the order of :data:`ARM_JOINTS` and a frame :data:`TOOL_FRAME` at the
+    grasp centre; its world frame is the scene's world frame.
+
+    Returns:
+        (model, data).
+    """
+    import pinocchio as pin
+
+    full = pin.buildModelFromMJCF(str(WAM_XML))
+    lock = [full.getJointId(j) for j in hand.HAND_JOINTS]
+    model = pin.buildReducedModel(full, lock, pin.neutral(full))
+    # The MJCF base sits at the origin; move everything hanging off the universe to the
+    # arm's base plate in the world.
+    base = pin.SE3(base_pose())
+    for i in range(1, model.njoints):
+        if model.parents[i] == 0:
+            model.jointPlacements[i] = base * model.jointPlacements[i]
+    for frame in model.frames:
+        if frame.parentJoint == 0 and frame.name != "universe":
+            frame.placement = base * frame.placement
+    if tuple(model.names[1:]) != ARM_JOINTS:
+        raise RuntimeError(f"unexpected Pinocchio joints {list(model.names[1:])}")
+    return model, model.createData()
