@@ -74,6 +74,8 @@ class EpisodeSettings:
             (e.g. ``workspace_half_extent``, ``yaw_range_deg``, ``randomize_lighting``).
         grasp: Overrides of :class:`grasp_sim.control.grasp.GraspSettings` fields
             (e.g. ``hold_s``, ``joint_noise_rad``).
+        grasp_region: How a mesh file's good grasping points are marked (see
+            :func:`grasp_sim.world.objects.get_object`); None = its documented default.
     """
 
     threshold: float = 0.98
@@ -81,6 +83,7 @@ class EpisodeSettings:
     settle_s: float = 0.3
     scene: Mapping[str, Any] = field(default_factory=dict)
     grasp: Mapping[str, Any] = field(default_factory=dict)
+    grasp_region: str | None = None
 
     @classmethod
     def from_dict(cls, settings: Mapping[str, Any] | None) -> EpisodeSettings:
@@ -290,7 +293,7 @@ def run_episode(
 
     t_start = time.perf_counter()
     check_source(features)
-    spec = get_object(object_name)
+    spec = get_object(object_name, grasp_region=settings.grasp_region)
     clf = _classifier(features) if features not in BASELINES else None
     scene_rng, pick_rng, grasp_rng = episode_streams(seed)
     timings = dict.fromkeys(TIMING_KEYS, 0.0)

@@ -2,10 +2,11 @@
 
 Images are split per class into a training fraction and the held-out rest. From each
 training image a class-balanced sample of labelled pixels is drawn (half good grasping
-points, half not); a share of the bad ones comes from the object itself outside its grasp
-region, so the classifier learns what makes a handle or a rim different from the rest of a
-mug, not only an object from the table. The same generator state gives every feature set
-the same images and pixels, so their scores compare like for like.
+points, half from anywhere else, as Saxena's labels: every other pixel is a bad one).
+Optionally a share of the bad ones comes from the object itself outside its grasp region
+("hard negatives"); it is off by default because it did not raise the on-object ROC-AUC
+(40 images a class: 0.67-0.72 with, 0.72-0.74 without). The same generator state gives
+every feature set the same images and pixels, so their scores compare like for like.
 
 Held-out scores: accuracy at P = 0.5 and ROC-AUC on pixels sampled the same way from the
 held-out images, plus ``roc_auc_object``: good versus other pixels of the object only.
@@ -38,7 +39,7 @@ class TrainSettings:
 
     fraction: float = 0.2
     pixels_per_image: int = 400
-    hard_negative_share: float = 0.5
+    hard_negative_share: float = 0.0
     eval_pixels_per_image: int = 400
     max_eval_images: int = 300
 

@@ -6,6 +6,9 @@ the same layout constants, to test the arm, the hand and the grasp executor in i
 
 from __future__ import annotations
 
+import grasp_sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+
+# isort: split
 from dataclasses import dataclass
 
 import mujoco
@@ -13,13 +16,13 @@ import numpy as np
 from dm_control import mjcf
 
 from grasp_sim.world import layout
-from grasp_sim.world.robot import build_robot, reset_to_home
+from grasp_sim.world.robot import RobotHandles, build_robot, reset_to_home
 
 OBJECT_BODY = "object"
 
 
 @dataclass(frozen=True)
-class TestObject:
+class SimpleObject:
     """A simple object: a cylinder (size = radius, half height) or a box (half sizes)."""
 
     kind: str = "cylinder"
@@ -46,7 +49,7 @@ def _look_at_quat(pos: np.ndarray, target: np.ndarray) -> np.ndarray:
     return np.array([q[3], q[0], q[1], q[2]])
 
 
-def build_scene_xml(obj: TestObject | None = None, with_robot: bool = True) -> mjcf.RootElement:
+def build_scene_xml(obj: SimpleObject | None = None, with_robot: bool = True) -> mjcf.RootElement:
     """The scene as an MJCF tree (table, optional object, robot, stereo-left camera)."""
     root = mjcf.RootElement(model="robot_test")
     root.option.timestep = 0.002
@@ -61,7 +64,9 @@ def build_scene_xml(obj: TestObject | None = None, with_robot: bool = True) -> m
     )
     root.worldbody.add("light", pos=[0.5, 0, 2.5], dir=[0, 0, -1])
     fovy = 2 * np.degrees(
-        np.arctan(np.tan(np.radians(layout.HFOV_DEG) / 2) * layout.IMAGE_HEIGHT / layout.IMAGE_WIDTH)
+        np.arctan(
+            np.tan(np.radians(layout.HFOV_DEG) / 2) * layout.IMAGE_HEIGHT / layout.IMAGE_WIDTH
+        )
     )
     root.worldbody.add(
         "camera",
@@ -96,7 +101,7 @@ def build_scene_xml(obj: TestObject | None = None, with_robot: bool = True) -> m
 
 
 def build_scene(
-    obj: TestObject | None = None, with_robot: bool = True
+    obj: SimpleObject | None = None, with_robot: bool = True
 ) -> tuple[mujoco.MjModel, mujoco.MjData]:
     """Compiles the scene and puts the robot at home."""
     xml = build_scene_xml(obj, with_robot)
@@ -107,3 +112,21 @@ def build_scene(
     else:
         mujoco.mj_forward(model, data)
     return model, data
+
+
+def hold_pose(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> None:
+    """Teleports the arm to ``q`` (7,) at rest, servos holding there."""
+    h = RobotHandles.from_model(model)
+    data.qpos[h.qpos] = q
+    data.qvel[h.dof] = 0.0
+    data.ctrl[h.arm_act] = q
+    mujoco.mj_forward(model, data)
+
+
+def place_object(model: mujoco.MjModel, data: mujoco.MjData, pos: np.ndarray) -> None:
+    """Puts the free object at ``pos`` (3,), upright and at rest."""
+    joint = model.body(OBJECT_BODY).jntadr[0]
+    adr, dof = model.jnt_qposadr[joint], model.jnt_dofadr[joint]
+    data.qpos[adr : adr + 7] = [*pos, 1.0, 0.0, 0.0, 0.0]
+    data.qvel[dof : dof + 6] = 0.0
+    mujoco.mj_forward(model, data)

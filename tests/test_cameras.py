@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from grasp_sim.world import cameras, layout
-from grasp_sim.world.objects import get_object
+from grasp_sim.world.objects import OBJECTS, get_object
 from grasp_sim.world.scene import SceneSettings, build_scene
 
 BUMBLEBEE_FOCAL_PX = 493.0  # facts.md: 3.8 mm lens, 640 px wide
@@ -30,7 +30,7 @@ def test_intrinsics_match_bumblebee():
 
 
 def test_extrinsics_are_a_parallel_pair_aimed_at_the_workspace():
-    """Eyes 0.12 m apart along the left x axis, same orientation, y down, axis through the look-at point."""
+    """Eyes 0.12 m apart along left x, same orientation, y down, axis through the look-at point."""
     rig = cameras.make_rig()
     L, R = rig.T_world_left, rig.T_world_right
     for T in (L, R):
@@ -76,14 +76,19 @@ def test_jitter_moves_both_eyes_together():
 @pytest.mark.parametrize("camera", ["left", "right"])
 def test_rendered_box_matches_projection(camera):
     """The box renders exactly where the rig projects its corners (MuJoCo camera conversion)."""
-    settings = SceneSettings(width=SMALL[0], height=SMALL[1], camera_jitter_m=0.01, camera_jitter_deg=2.0)
+    settings = SceneSettings(
+        width=SMALL[0], height=SMALL[1], camera_jitter_m=0.01, camera_jitter_deg=2.0
+    )
     scene = build_scene(get_object("box"), np.random.default_rng(2), settings)
-    corners = np.array([[x, y, z] for x in (-0.0325, 0.0325) for y in (-0.04, 0.04) for z in (0, 0.13)])
+    hx, hy, hz = np.array(OBJECTS["box"].size_m) / 2
+    corners = np.array([[x, y, z] for x in (-hx, hx) for y in (-hy, hy) for z in (0, 2 * hz)])
     T = scene.object_pose()
     uv, _ = scene.rig.project(corners @ T[:3, :3].T + T[:3, 3], camera)
     expected = np.zeros((SMALL[1], SMALL[0]), np.uint8)
     # fillConvexPoly works in pixel-centre coordinates with 4 fractional bits
-    cv2.fillConvexPoly(expected, np.round(cv2.convexHull(uv.astype(np.float32)) * 16).astype(np.int32), 1, shift=4)
+    cv2.fillConvexPoly(
+        expected, np.round(cv2.convexHull(uv.astype(np.float32)) * 16).astype(np.int32), 1, shift=4
+    )
     mask = scene.render_object_mask(camera)
     iou = (mask & (expected > 0)).sum() / (mask | (expected > 0)).sum()
     scene.close()

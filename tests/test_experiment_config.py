@@ -5,20 +5,20 @@ from __future__ import annotations
 import pytest
 
 from grasp_sim.cli import main
+from grasp_sim.episode import BASELINES
 from grasp_sim.exceptions import ConfigError, InputFileError, UnknownNameError
 from grasp_sim.experiments.config import (
-    BASELINES,
     DEFAULT_TIMEOUT_S,
     DEFAULT_TRIAL_FN,
     load_config,
     parse_config,
     trial_seed,
-    validate_names,
+    validate_config,
 )
 from grasp_sim.world.objects import VALIDATION_OBJECTS
 
 EXIT_USER = 2
-MINIMAL = 'features = ["oracle", "hyp12"]\nobjects = ["eraser", "mug"]\ntrials = 2\nseed = 7\n'
+MINIMAL = 'features = ["oracle", "random"]\nobjects = ["eraser", "mug"]\ntrials = 2\nseed = 7\n'
 PAPER_FEATURES = ("full", "hyp1", "hyp2", "hyp12", *BASELINES)
 
 
@@ -31,12 +31,12 @@ def _write(tmp_path, text, name="exp.toml"):
 def test_minimal_config_of_four_keys(tmp_path):
     """A config of features, objects, trials and seed alone loads with defaults."""
     config = load_config(_write(tmp_path, MINIMAL))
-    assert config.features == ("oracle", "hyp12")
+    assert config.features == ("oracle", "random")
     assert config.objects == ("eraser", "mug")
     assert (config.trials, config.seed, config.name) == (2, 7, "exp")
     assert (config.trial_fn, config.timeout_s) == (DEFAULT_TRIAL_FN, DEFAULT_TIMEOUT_S)
     assert config.settings() == {}
-    validate_names(config)
+    validate_config(config)
 
 
 def test_tables_become_episode_settings(tmp_path):
@@ -60,7 +60,7 @@ def test_default_config_is_the_paper_validation():
     config = load_config(None)
     assert config.objects == VALIDATION_OBJECTS
     assert config.features == PAPER_FEATURES
-    validate_names(config)
+    validate_config(config)
 
 
 @pytest.mark.parametrize(
@@ -73,7 +73,7 @@ def test_default_config_is_the_paper_validation():
         (MINIMAL.replace("trials = 2", 'trials = "2"'), "'trials' must be an integer"),
         (MINIMAL.replace("seed = 7", "seed = -1"), "'seed' must be an integer >= 0"),
         (MINIMAL.replace('["eraser", "mug"]', "[]"), "'objects' must be a non-empty list"),
-        (MINIMAL.replace('"hyp12"]', '"oracle"]'), "names oracle more than once"),
+        (MINIMAL.replace('"random"]', '"oracle"]'), "names oracle more than once"),
         (MINIMAL + "lighting = 3\n", "'lighting' must be a table"),
         (MINIMAL + '[episode]\nfunction = "nocolon"\n', "episode.function"),
         (MINIMAL + "[episode]\ntimeout_s = 0\n", "episode.timeout_s must be positive"),
@@ -87,13 +87,24 @@ def test_malformed_config_is_a_config_error(tmp_path, text, message):
 
 @pytest.mark.parametrize(
     ("old", "new", "kind"),
-    [("hyp12", "hyp7", "feature set"), ("mug", "mugg", "object")],
+    [("random", "hyp7", "feature set"), ("mug", "mugg", "object")],
 )
 def test_unknown_names_are_refused(tmp_path, old, new, kind):
     """An unknown feature set or object raises UnknownNameError listing the known ones."""
     config = load_config(_write(tmp_path, MINIMAL.replace(f'"{old}"', f'"{new}"')))
     with pytest.raises(UnknownNameError, match=f"unknown {kind} '{new}'; known: .*{old}"):
-        validate_names(config)
+        validate_config(config)
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [("[episode]\nthreshhold = 0.9\n", "threshhold"), ("[pose]\nroll = 1\n", "roll")],
+)
+def test_unknown_episode_settings_are_refused(tmp_path, table, message):
+    """Settings the episode does not know are a ConfigError before any trial."""
+    config = load_config(_write(tmp_path, MINIMAL + table))
+    with pytest.raises(ConfigError, match=f"unknown .*setting.*{message}"):
+        validate_config(config)
 
 
 def test_missing_config_file():

@@ -6,13 +6,22 @@ import numpy as np
 import pytest
 import trimesh
 
-from grasp_sim.exceptions import MeshError, UnknownNameError
-from grasp_sim.world import objects
+from grasp_sim.exceptions import ConfigError, MeshError, UnknownNameError
+from grasp_sim.world import library, objects
 from grasp_sim.world.objects import OBJECTS, VALIDATION_OBJECTS, get_object, surface_points
 
 EXPECTED = {
-    "training": {"cereal_bowl", "eraser", "martini_glass", "mug", "stapler", "tea_cup", "pencil",
-                 "two_tea_cups", "two_mugs"},
+    "training": {
+        "cereal_bowl",
+        "eraser",
+        "martini_glass",
+        "mug",
+        "stapler",
+        "tea_cup",
+        "pencil",
+        "two_tea_cups",
+        "two_mugs",
+    },
     "novel": {"bottle", "calculator", "small_cup", "hammer", "shampoo_bottle", "duct_tape"},
     "validation": {"plastic_water_bottle", "steel_water_bottle", "hexagonal_mug", "box"},
 }
@@ -20,19 +29,21 @@ HAND_MAX_WIDTH_M = 0.09  # BarrettHand: widest object it closes around comfortab
 HAND_MAX_MASS_KG = 0.5
 RIGHT_REACH_TOL_M = 0.01  # the grasp region reaches this close to the object's rightmost point
 YAWS_DEG = range(0, 360, 30)
+TOP_MARGIN_M = 0.005  # grasping at the very top edge leaves the closing fingers nothing to hold
 
 
 def test_library_has_the_paper_classes():
     """The library holds exactly the paper's training, novel and validation objects."""
     by_class = {c: {n for n, o in OBJECTS.items() if o.cls == c} for c in objects.CLASSES}
     assert by_class == EXPECTED
-    assert set(VALIDATION_OBJECTS) == {"eraser", "mug", "plastic_water_bottle", "steel_water_bottle",
-                                       "shampoo_bottle", "hexagonal_mug", "box"}
+    # Paper V.C: the trained eraser and mug, and five novel objects (shampoo + the extras).
+    trials = {"eraser", "mug", "shampoo_bottle"} | EXPECTED["validation"]
+    assert set(VALIDATION_OBJECTS) == trials and len(VALIDATION_OBJECTS) == 7
 
 
 @pytest.mark.parametrize("name", sorted(OBJECTS))
 def test_object_is_plausible(name):
-    """Every object has a household size, a positive mass, convex collision parts and a grasp region."""
+    """Every object has a household size and mass, convex collision parts and a grasp region."""
     spec = OBJECTS[name]
     assert all(0.005 <= s <= 0.35 for s in spec.size_m)
     assert 0.002 <= spec.mass_kg <= 1.0
@@ -59,17 +70,24 @@ def test_validation_grasp_region_faces_right(name):
     spec = OBJECTS[name]
     grasp = surface_points(spec, True, 3000)
     everything = np.vstack([grasp, surface_points(spec, False, 3000)])
+    upper = grasp[grasp[:, 2] >= 0.3 * spec.height_m]
+    assert len(upper), "no grasp region in the upper 70% of the object"
     for yaw in np.radians(list(YAWS_DEG)):
-        c, s = np.cos(yaw), np.sin(yaw)
-        y_of = lambda p: s * p[:, 0] + c * p[:, 1]  # noqa: E731  (world y after the yaw)
-        upper = grasp[grasp[:, 2] >= 0.3 * spec.height_m]
-        assert len(upper), "no grasp region in the upper 70% of the object"
-        assert y_of(upper).min() <= y_of(everything).min() + RIGHT_REACH_TOL_M
+        world_y = np.array([np.sin(yaw), np.cos(yaw), 0.0])  # y row of the yaw rotation
+        assert (upper @ world_y).min() <= (everything @ world_y).min() + RIGHT_REACH_TOL_M
+
+
+@pytest.mark.parametrize("name", VALIDATION_OBJECTS)
+def test_validation_grasp_region_stops_below_the_top(name):
+    """The region ends >= 5 mm below the top, leaving the closing fingers something to hold."""
+    spec = OBJECTS[name]
+    top = surface_points(spec, True, 3000)[:, 2].max()
+    assert top <= spec.height_m - TOP_MARGIN_M
 
 
 def test_library_is_reproducible():
     """Building the library twice gives identical meshes."""
-    again = objects._build_library()
+    again = library.build_library()
     for name, spec in OBJECTS.items():
         for a, b in zip(spec.parts, again[name].parts, strict=True):
             np.testing.assert_array_equal(a.visual.vertices, b.visual.vertices)
@@ -83,7 +101,11 @@ def test_unknown_name_lists_known():
 
 @pytest.mark.parametrize(
     ("region", "inside_z", "outside_z"),
-    [("all", [0.01, 0.09], []), ("top", [0.11], [0.01, 0.05, 0.085]), ("0.02:0.04", [0.03], [0.01, 0.06])],
+    [
+        ("all", [0.01, 0.09], []),
+        ("top", [0.11], [0.01, 0.05, 0.085]),
+        ("0.02:0.04", [0.03], [0.01, 0.06]),
+    ],
 )
 def test_grasp_region_override(region, inside_z, outside_z):
     """'all', 'top' and a height band relabel the box's grasp region by height."""
@@ -103,13 +125,14 @@ def test_grasp_region_by_part_name():
     assert surface_points(spec, True, 500)[:, 0].min() > 0.03  # the handle is on +x
     with pytest.raises(UnknownNameError, match="handle"):
         get_object("mug", grasp_region="spout")
-    with pytest.raises(MeshError):
-        get_object("mug", grasp_region="0.1:0.05")
+    for bad in ("0.1:0.05", "0.5:0.6", "a:b"):
+        with pytest.raises(ConfigError):
+            get_object("mug", grasp_region=bad)
 
 
 @pytest.mark.parametrize("suffix", [".stl", ".obj"])
 def test_user_mesh_route(tmp_path, suffix):
-    """A mesh written with trimesh loads in metres, centred, with hull collision and a top grasp band."""
+    """A trimesh-written mesh loads in metres, centred, with hull collision and a top grasp band."""
     path = tmp_path / f"can{suffix}"
     trimesh.creation.cylinder(radius=0.03, height=0.12).export(path)
     spec = get_object(str(path))
@@ -140,8 +163,9 @@ def _write_bad(tmp_path, kind):
     return path
 
 
-@pytest.mark.parametrize("kind", ["missing", "empty", "garbage", "millimetres", "tiny", "flat",
-                                  "not_a_mesh_suffix"])
+@pytest.mark.parametrize(
+    "kind", ["missing", "empty", "garbage", "millimetres", "tiny", "flat", "not_a_mesh_suffix"]
+)
 def test_bad_mesh_raises_one_line(tmp_path, kind):
     """Missing, empty, non-mesh, absurdly scaled or flat meshes raise MeshError with one line."""
     with pytest.raises(MeshError) as info:

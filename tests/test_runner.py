@@ -16,16 +16,19 @@ import pytest
 
 from grasp_sim.exceptions import OutputDirError
 from grasp_sim.experiments import parse_config, read_log, run_experiment, write_report
+from grasp_sim.experiments.config import DEFAULT_TRIAL_FN
 from grasp_sim.experiments.runner import LOG_FILE, open_log
 
 TESTS_DIR = Path(__file__).resolve().parent
 HANG_TIMEOUT_S = 2.0  # the time limit of the tests' hanging trials
+GRID = 8  # trials of the resume test's grid
 KILL_AFTER_RECORDS = 3  # the resume test kills the run once this many trials are logged
 SUBPROCESS_TIMEOUT_S = 120.0
 BACKENDS = ("process", "ray")
 
 
 def _config(objects, features, trials=2, function="_trials:record", **episode):
+    """A config whose trials run ``function`` (a test trial function, or the real episode)."""
     return parse_config(
         {
             "features": list(features),
@@ -48,7 +51,7 @@ def test_failing_trials_are_recorded_and_the_rest_finish(tmp_path, backend):
         ["ok", "raise", "hang", "die"], ["x"], function="_trials:misbehave",
         timeout_s=HANG_TIMEOUT_S,
     )  # fmt: skip
-    result = run_experiment(config, tmp_path, workers=2, backend=backend, check_names=False)
+    result = run_experiment(config, tmp_path, workers=2, backend=backend, validate=False)
     by_object = {}
     for record in result.records:
         by_object.setdefault(record["object"], []).append(record)
@@ -62,8 +65,8 @@ def test_failing_trials_are_recorded_and_the_rest_finish(tmp_path, backend):
 
 
 def test_backends_give_equal_records_and_the_summary_counts_the_log(tmp_path):
-    """Process and Ray runs of the same config log the same records; the report counts them."""
-    config = _config(["eraser", "mug"], ["oracle", "hyp12"])
+    """Real episodes on both backends give the same records; the report counts the log."""
+    config = _config(["eraser", "mug"], ["oracle", "random"], function=DEFAULT_TRIAL_FN)
     runs = {}
     for backend in BACKENDS:
         out = tmp_path / backend
@@ -86,11 +89,10 @@ def test_resume_after_a_kill_completes_the_grid(tmp_path):
     """SIGKILL of a running experiment, then --resume: every trial logged exactly once."""
     config_path = tmp_path / "exp.toml"
     config_path.write_text(
-        'features = ["oracle", "hyp12"]\nobjects = ["eraser", "mug"]\ntrials = 4\nseed = 1\n'
-        '[episode]\nfunction = "_trials:slow"\nsleep_s = 0.4\n'
+        'features = ["oracle", "random"]\nobjects = ["eraser", "mug"]\ntrials = 2\nseed = 1\n'
     )
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), *sys.path])}
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
     command = [sys.executable, "-m", "grasp_sim", "experiment", str(config_path), "--out",
                str(out), "--workers", "2", "--quiet"]  # fmt: skip
     run = subprocess.Popen(command, env=env, start_new_session=True, stdout=subprocess.DEVNULL)
@@ -108,16 +110,16 @@ def test_resume_after_a_kill_completes_the_grid(tmp_path):
             os.killpg(run.pid, signal.SIGKILL)
         run.wait()
     logged = len(read_log(out))
-    assert KILL_AFTER_RECORDS <= logged < 16
+    assert KILL_AFTER_RECORDS <= logged < GRID
     with open(out / LOG_FILE, "a") as f:
         f.write('{"object": "eraser", "feat')  # as if killed half-way through a write
     done = subprocess.run(command + ["--resume"], env=env, capture_output=True, text=True,
                           timeout=SUBPROCESS_TIMEOUT_S)  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert f"{16 - logged} trial(s) run, {logged} resumed" in done.stdout
+    assert f"{GRID - logged} trial(s) run, {logged} resumed" in done.stdout
     keys = [(r["object"], r["features"], r["trial"]) for r in read_log(out)]
-    assert len(keys) == len(set(keys)) == 16
-    assert (out / LOG_FILE).read_text().count("\n") == 16
+    assert len(keys) == len(set(keys)) == GRID
+    assert (out / LOG_FILE).read_text().count("\n") == GRID
 
 
 def _logged(out: Path) -> int:
@@ -126,21 +128,21 @@ def _logged(out: Path) -> int:
 
 def test_a_folder_of_another_experiment_is_refused(tmp_path):
     """A folder holding a different experiment is refused before any trial runs."""
-    run_experiment(_config(["a"], ["x"], trials=1), tmp_path, workers=1, check_names=False)
+    run_experiment(_config(["a"], ["x"], trials=1), tmp_path, workers=1, validate=False)
     before = (tmp_path / LOG_FILE).read_text()
     other = parse_config({**_config(["a"], ["x"], trials=1).to_dict(), "seed": 4})
     with pytest.raises(OutputDirError, match="different experiment.*seed"):
-        run_experiment(other, tmp_path, resume=True, check_names=False)
+        run_experiment(other, tmp_path, resume=True, validate=False)
     assert (tmp_path / LOG_FILE).read_text() == before
 
 
 def test_existing_results_need_resume(tmp_path):
     """Running into a folder with results of the same experiment asks for --resume."""
     config = _config(["a"], ["x"], trials=1)
-    run_experiment(config, tmp_path, workers=1, check_names=False)
+    run_experiment(config, tmp_path, workers=1, validate=False)
     with pytest.raises(OutputDirError, match="--resume"):
-        run_experiment(config, tmp_path, check_names=False)
-    again = run_experiment(config.with_trials(2), tmp_path, resume=True, check_names=False)
+        run_experiment(config, tmp_path, validate=False)
+    again = run_experiment(config.with_trials(2), tmp_path, resume=True, validate=False)
     assert (again.ran, again.resumed) == (1, 1)
 
 
@@ -148,7 +150,7 @@ def test_a_non_empty_folder_without_experiment_is_refused(tmp_path):
     """A non-empty folder that holds no experiment.json is not written into."""
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(OutputDirError, match="not empty"):
-        run_experiment(_config(["a"], ["x"], trials=1), tmp_path, check_names=False)
+        run_experiment(_config(["a"], ["x"], trials=1), tmp_path, validate=False)
 
 
 def test_a_half_written_last_line_is_dropped(tmp_path):

@@ -20,6 +20,7 @@ VISIBLE_TOL_M = 0.003  # a sampled point counts as visible when the depth there 
 BORDER_CLEARANCE_M = 0.004  # skip points this close to the other side of the grasp-region border
 MIN_CHECKED_POINTS = 3  # "a few pixels per object"
 LOWEST_Z_TOL_M = 0.001
+BACKPROJECT_TOL_M = 1e-4  # mask + depth -> 3-D point vs the true surface (measured < 1e-6)
 FACING_CAMERA_YAW_DEG = (150.0, 210.0)
 FAST = SceneSettings(width=160, height=120)  # physics-only tests: images unused
 
@@ -46,7 +47,9 @@ def test_object_rests_on_table(name):
 @pytest.mark.parametrize("name", VALIDATION_OBJECTS)
 def test_scene_with_robot_steps_cleanly(name):
     """A scene with the WAM steps for 1 s with no MuJoCo warning and the object still at rest."""
-    scene = build_scene(OBJECTS[name], np.random.default_rng(3), dataclasses.replace(FAST, with_robot=True))
+    scene = build_scene(
+        OBJECTS[name], np.random.default_rng(3), dataclasses.replace(FAST, with_robot=True)
+    )
     start = scene.object_pose()[:3, 3]
     scene.settle(STEP_S)
     assert not any(_warnings(scene))
@@ -73,8 +76,10 @@ def test_object_placed_inside_workspace():
 
 
 def test_depth_matches_known_points():
-    """Depth equals the optical-axis distance to the table plane and to the box's top face (2 mm)."""
-    scene = build_scene(OBJECTS["box"], np.random.default_rng(1), SceneSettings(camera_jitter_deg=2.0))
+    """Depth equals the optical-axis distance to the table plane and the box's top (2 mm)."""
+    scene = build_scene(
+        OBJECTS["box"], np.random.default_rng(1), SceneSettings(camera_jitter_deg=2.0)
+    )
     scene.settle(0.2)
     rig = scene.rig
     depth = scene.render_depth("left")
@@ -89,7 +94,9 @@ def test_depth_matches_known_points():
     on_table = (np.abs(hit[:, :2] - layout.TABLE_CENTER_XY) < layout.TABLE_HALF_SIZE - 0.01).all(1)
     on_table &= ~obj[uv[:, 1], uv[:, 0]]
     assert on_table.sum() > 50
-    np.testing.assert_allclose(depth[uv[on_table, 1], uv[on_table, 0]], t[on_table], atol=DEPTH_TOL_M)
+    np.testing.assert_allclose(
+        depth[uv[on_table, 1], uv[on_table, 0]], t[on_table], atol=DEPTH_TOL_M
+    )
     # Box: the centre of its top face.
     top = scene.object_pose() @ np.array([0, 0, 0.13, 1.0])
     (u, v), z = (x[0] for x in rig.project(top[None, :3]))
@@ -98,7 +105,7 @@ def test_depth_matches_known_points():
 
 
 def _check_points(points, other, depth, mask, rig, expect: bool) -> int:
-    """Asserts mask == expect at visible points clear of the border; returns how many were checked."""
+    """Asserts mask == expect at visible points clear of the border; returns the count checked."""
     if len(points) == 0:
         return 0
     uv, z = rig.project(points)
@@ -114,7 +121,9 @@ def _check_points(points, other, depth, mask, rig, expect: bool) -> int:
             continue  # hidden behind another surface, or on a silhouette edge
         if mask[window].min() != mask[window].max():
             continue  # within a pixel of the region's border in the image
-        assert mask[v, u] == expect, f"pixel ({u}, {v}) should be {'in' if expect else 'out of'} the region"
+        assert mask[v, u] == expect, (
+            f"pixel ({u}, {v}) should be {'in' if expect else 'out of'} the region"
+        )
         checked += 1
     return checked
 
@@ -142,10 +151,39 @@ def test_user_mesh_scene(tmp_path):
     """A user's STL builds a scene, rests on the table and gets a top-band grasp mask."""
     path = tmp_path / "can.stl"
     trimesh.creation.cylinder(radius=0.03, height=0.12, sections=24).export(path)
-    scene = build_scene(get_object(str(path)), np.random.default_rng(0), SceneSettings(width=320, height=240))
+    scene = build_scene(
+        get_object(str(path)), np.random.default_rng(0), SceneSettings(width=320, height=240)
+    )
     start = scene.object_pose()[:3, 3]
     scene.settle(REST_S)
     assert np.linalg.norm(scene.object_pose()[:3, 3] - start) < DRIFT_TOL_M
     grasp, obj = scene.render_masks("left")
     assert 0 < grasp.sum() < obj.sum()
+    scene.close()
+
+
+def test_redraw_matches_a_fresh_build():
+    """Scene.redraw(seed) gives the pose, rig and masks of build_scene(seed) without recompiling."""
+    settings = dataclasses.replace(FAST, camera_jitter_m=0.01, camera_jitter_deg=1.0)
+    fresh = build_scene(OBJECTS["mug"], np.random.default_rng(5), settings)
+    reused = build_scene(OBJECTS["mug"], np.random.default_rng(9), settings)
+    model = reused.model
+    reused.redraw(np.random.default_rng(5))
+    assert reused.model is model
+    np.testing.assert_array_equal(reused.object_pose(), fresh.object_pose())
+    np.testing.assert_array_equal(reused.rig.T_world_right, fresh.rig.T_world_right)
+    for camera in ("left", "right"):
+        np.testing.assert_array_equal(reused.render_masks(camera)[0], fresh.render_masks(camera)[0])
+    fresh.close()
+    reused.close()
+
+
+def test_visible_grasp_points_lie_on_the_region():
+    """Back-projected grasp-mask pixels lie on the grasp region's surface (within 0.1 mm)."""
+    scene = build_scene(OBJECTS["plastic_water_bottle"], np.random.default_rng(4), SceneSettings())
+    uv, points = scene.visible_grasp_points("left")
+    assert len(uv) > 100
+    grasp_mesh, _ = scene.region_meshes_world()
+    distance = trimesh.proximity.ProximityQuery(grasp_mesh).on_surface(points[::5])[1]
+    assert distance.max() < BACKPROJECT_TOL_M
     scene.close()

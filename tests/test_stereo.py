@@ -179,3 +179,31 @@ def test_wrong_image_shape_is_an_image_error(pair: Pair) -> None:
     """A pair at the wrong size is refused with an ImageError."""
     with pytest.raises(ImageError):
         stereo.triangulate_pixel(pair.left[:100], pair.right[:100], pair.rig, (10, 10))
+
+
+@pytest.mark.parametrize("name", ["mug", "box"])
+def test_triangulates_world_scene_silhouettes(name: str) -> None:
+    """On W's scene (plain colours: only edges match) object edge pixels triangulate <= 5 mm."""
+    import cv2
+
+    from grasp_sim.world.objects import get_object
+    from grasp_sim.world.scene import SceneSettings, build_scene
+
+    scene = build_scene(get_object(name), np.random.default_rng(0), SceneSettings())
+    try:
+        left, right = scene.render_stereo()
+        depth = scene.render_depth("left")
+        obj = scene.render_object_mask("left")
+    finally:
+        scene.close()
+    inner = cv2.erode(obj.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    vs, us = np.nonzero(obj & ~inner)
+    idx = np.random.default_rng(0).choice(len(vs), size=40, replace=False)
+    errors = []
+    for u, v in zip(us[idx], vs[idx], strict=True):
+        point = stereo.triangulate_pixel(left, right, scene.rig, (int(u), int(v)))
+        if point is not None:
+            truth = scene.rig.backproject(np.array([[u, v]]), np.array([depth[v, u]]))[0]
+            errors.append(np.linalg.norm(point - truth))
+    assert len(errors) >= MIN_VALID_FRACTION * 40
+    assert np.median(errors) <= MEDIAN_ERR_M

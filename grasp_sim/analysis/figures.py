@@ -63,7 +63,11 @@ class Table:
         def cell(value: object, fmt: str) -> str:
             if value is None or (isinstance(value, float) and np.isnan(value)):
                 return "–"
-            return fmt.format(value) if fmt else str(value)
+            if fmt:
+                text = fmt.format(value)
+            else:
+                text = f"{value:.4g}" if isinstance(value, float) else str(value)
+            return text.replace("|", "\\|")  # a bare pipe would split the Markdown cell
 
         lines = [f"### {self.title}", "", "| " + " | ".join(self.columns) + " |"]
         lines.append("|" + "|".join("---" for _ in self.columns) + "|")
@@ -274,7 +278,7 @@ def plot_accuracy_table(
             )
     ax.set_xticks(x, classes, rotation=30, ha="right")
     ax.set(ylabel=ylabel, title=title, ylim=(0, 1.05))
-    ax.legend(fontsize=7, ncol=2, loc="lower left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     return _save(fig, path)
 
@@ -296,7 +300,7 @@ def plot_ground_truth(
         ax.bar(x + (i - (len(sets) - 1) / 2) * width, values[name], width, label=name)
     ax.set_xticks(x, classes, rotation=30, ha="right")
     ax.set(ylabel=ylabel, title=title, ylim=(0, 1.05))
-    ax.legend(fontsize=7, ncol=len(sets), loc="lower left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     return _save(fig, path)
 

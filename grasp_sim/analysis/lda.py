@@ -90,14 +90,19 @@ def compare_linear(
     y_train: np.ndarray,
     x_test: np.ndarray,
     y_test: np.ndarray,
+    *,
+    logistic_logit: np.ndarray | None = None,
 ) -> LinearComparison:
-    """Fits LDA and logistic regression on one set and scores both on another.
+    """Fits LDA (and logistic regression) on one set and scores both on another.
 
     Args:
         x_train: Training features, shape (N, D).
         y_train: Training labels, shape (N,), 0 (bad) or 1 (good).
         x_test: Held-out features, shape (M, D).
         y_test: Held-out labels, shape (M,).
+        logistic_logit: Logits of ``x_test`` from a logistic regression already fitted
+            on the same training features (e.g. the trained ``full`` classifier), shape
+            (M,); without it one is fitted here (scikit-learn).
 
     Returns:
         Both confusion matrices on the held-out features.
@@ -109,14 +114,17 @@ def compare_linear(
     if set(np.unique(y_train)) != {0, 1}:
         raise ValueError("training labels must contain both classes 0 and 1")
     lda = LinearDiscriminantAnalysis(solver="svd").fit(x_train, y_train)
-    logistic = make_pipeline(
-        StandardScaler(), LogisticRegression(C=LOGISTIC_C, max_iter=LOGISTIC_MAX_ITER)
-    ).fit(x_train, y_train)
+    if logistic_logit is None:
+        logistic = make_pipeline(
+            StandardScaler(), LogisticRegression(C=LOGISTIC_C, max_iter=LOGISTIC_MAX_ITER)
+        ).fit(x_train, y_train)
+        predicted = logistic.predict(x_test)
+    else:
+        predicted = (np.asarray(logistic_logit).reshape(-1) >= 0).astype(np.int64)
     return LinearComparison(
         lda=Confusion(confusion_matrix(y_test, lda.predict(x_test), labels=[0, 1]), "LDA"),
         logistic=Confusion(
-            confusion_matrix(y_test, logistic.predict(x_test), labels=[0, 1]),
-            "logistic regression",
+            confusion_matrix(y_test, predicted, labels=[0, 1]), "logistic regression"
         ),
         n_train=int(x_train.shape[0]),
         n_features=int(x_train.shape[1]),

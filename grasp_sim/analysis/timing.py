@@ -9,11 +9,14 @@ paths on one 640x480 image:
   filter's window of weights (``GraspClassifier.probability_map``), then the good
   points above a threshold — the whole image, timed directly.
 * ``materialized``: building every pixel's feature vector (``vision.materialize``)
-  and multiplying by theta, the textbook way the paper describes. Whole-image runs
-  at 500 features take seconds, so it is timed on two random pixel subsets, a tiny
-  one (n1: about the per-image filtering alone) and a tenth of the image (n2), and
-  extrapolated linearly, t(N) = a + b N, to the image's N = 307,200 pixels
-  (a: the per-image filtering, b: per-pixel gather and product). Rows say so.
+  and multiplying by theta, the textbook way the paper describes. It is timed on two
+  bands of whole image rows, a single row (n1 = 640 pixels: about the per-image
+  filtering alone) and ``subset_rows[1]`` rows (n2), and extrapolated linearly,
+  t(N) = a + b N, to the image's N = 307,200 pixels (a: the per-image filtering,
+  b: per-pixel gather and product); rows of the result say so. Row bands keep the
+  memory access of a whole-image run (``vision.materialized_logit_map`` works in row
+  chunks); for the named sets the whole image is also timed directly
+  (``whole_image_s``) to check the extrapolation.
 
 Each is timed for every named feature set and for a sweep of random filter subsets
 at windows 5 and 3, with OpenCV limited to ``threads`` threads (1 by default, like
@@ -39,21 +42,27 @@ class TimingSettings:
     """How Figure 4 is measured.
 
     Attributes:
-        repeats: Runs per point; the fastest is kept.
-        subset_pixels: (n1, n2) pixel counts of the materialized path's two subsets.
+        repeats: Runs per materialized point; the fastest is kept.
+        dense_repeats: Runs per dense point (tens of ms each, so more runs are cheap).
+        subset_rows: (r1, r2) image rows in the materialized path's two timed bands.
+        check_whole: Also time the materialized path on the whole image for named sets.
         sweep_filters: Filter counts of the subset sweep (each at windows 5 and 3).
         sweep_windows: Windows of the sweep [px].
         threads: OpenCV threads while timing (restored afterwards).
     """
 
     repeats: int = 3
-    subset_pixels: tuple[int, int] = (256, 30720)
+    dense_repeats: int = 7
+    subset_rows: tuple[int, int] = (1, 48)
+    check_whole: bool = True
     sweep_filters: tuple[int, ...] = (1, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20)
     sweep_windows: tuple[int, ...] = (5, 3)
     threads: int = 1
 
 
-QUICK_TIMING = TimingSettings(repeats=1, subset_pixels=(64, 4096), sweep_filters=(2, 10, 20))
+QUICK_TIMING = TimingSettings(
+    repeats=1, dense_repeats=3, subset_rows=(1, 8), check_whole=False, sweep_filters=(2, 10, 20)
+)
 
 
 @dataclass(frozen=True)
@@ -68,6 +77,7 @@ class TimingPoint:
         seconds: Seconds per image (extrapolated when ``scaled``).
         pixels_timed: Pixels actually classified in the largest timed run.
         scaled: Whether ``seconds`` is extrapolated from pixel subsets.
+        whole_image_s: Directly timed whole-image seconds (materialized check), or None.
     """
 
     label: str
@@ -77,6 +87,7 @@ class TimingPoint:
     seconds: float
     pixels_timed: int
     scaled: bool
+    whole_image_s: float | None = None
 
     def to_dict(self) -> dict:
         """Plain dict (for tables and figures)."""
@@ -154,11 +165,12 @@ def time_classifier(
     Returns:
         Two points: dense, then materialized (extrapolated).
     """
-    from grasp_sim.vision import good_points, materialize
+    from grasp_sim.vision import good_points, materialize, materialized_logit_map
 
     fs = classifier.feature_set
     theta = classifier.theta.astype(np.float32)
-    n_image = image.shape[0] * image.shape[1]
+    height, width = image.shape[:2]
+    n_image = height * width
 
     def dense() -> None:
         good_points(classifier.probability_map(image), GOOD_THRESHOLD)
@@ -171,17 +183,31 @@ def time_classifier(
 
         return run
 
-    n1, n2 = settings.subset_pixels
-    times = []
-    for n in (n1, n2):
-        flat = rng.choice(n_image, size=min(n, n_image), replace=False)
-        pixels = np.stack(np.unravel_index(flat, image.shape[:2]), axis=1).astype(np.int64)
+    counts, times = [], []
+    for rows in settings.subset_rows:
+        rows = min(rows, height)
+        first = int(rng.integers(0, height - rows + 1))
+        v = np.repeat(np.arange(first, first + rows), width)
+        pixels = np.stack([v, np.tile(np.arange(width), rows)], axis=1).astype(np.int64)
+        counts.append(len(pixels))
         times.append(best_time(materialized(pixels), settings.repeats))
-    per_pixel = max((times[1] - times[0]) / (n2 - n1), 0.0)
-    fixed = max(times[0] - per_pixel * n1, 0.0)
+    per_pixel = max((times[1] - times[0]) / max(counts[1] - counts[0], 1), 0.0)
+    fixed = max(times[0] - per_pixel * counts[0], 0.0)
+    whole = None
+    if settings.check_whole and kind == "set":
+        whole = best_time(
+            lambda: materialized_logit_map(
+                image, fs, classifier.theta, classifier.bias, energy=classifier.energy
+            ),
+            settings.repeats,
+        )
     return [
-        TimingPoint(label, kind, "dense", fs.dim, best_time(dense, settings.repeats), n_image, False),
-        TimingPoint(label, kind, "materialized", fs.dim, fixed + per_pixel * n_image, n2, True),
+        TimingPoint(
+            label, kind, "dense", fs.dim, best_time(dense, settings.dense_repeats), n_image, False
+        ),
+        TimingPoint(
+            label, kind, "materialized", fs.dim, fixed + per_pixel * n_image, counts[1], True, whole
+        ),
     ]
 
 

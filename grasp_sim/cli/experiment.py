@@ -68,7 +68,8 @@ def _run_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from grasp_sim.exceptions import ConfigError
-    from grasp_sim.experiments import format_table, load_config, run_experiment, write_report
+    from grasp_sim.experiments import load_config, run_experiment, write_report
+    from grasp_sim.experiments.report import format_object_table, format_table
 
     config = load_config(args.config)
     if args.trials:
@@ -104,6 +105,8 @@ def _run_experiment(args: argparse.Namespace) -> int:
             bar[0].close()
     summary = write_report(out)
     print(format_table(summary))
+    print()
+    print(format_object_table(summary))
     print(
         f"\n{result.ran} trial(s) run, {result.resumed} resumed, in {result.wall_s:.1f} s;"
         f" report: {out}/summary.md, {out}/summary.csv, {out}/success.png"
@@ -112,45 +115,64 @@ def _run_experiment(args: argparse.Namespace) -> int:
 
 
 def _run_report(args: argparse.Namespace) -> int:
-    from grasp_sim.experiments import format_table, write_report
+    from grasp_sim.experiments.report import format_object_table, format_table, write_report
 
     summary = write_report(args.dir)
     print(format_table(summary))
+    print()
+    print(format_object_table(summary))
     print(f"\nreport: {args.dir}/summary.md, {args.dir}/summary.csv, {args.dir}/success.png")
     return 0
 
 
 def _run_bench(args: argparse.Namespace) -> int:
+    import time
+
     from grasp_sim.experiments import load_config, run_experiment
 
     config = load_config(args.config).with_trials(args.trials)
     results = {}
     for workers in BENCH_WORKERS:
+        finished: list[float] = []
         with tempfile.TemporaryDirectory(prefix="grasp-sim-bench-") as tmp:
-            run = run_experiment(config, Path(tmp) / "run", workers=workers)
-        errors = sum(r.get("failure") == "error" for r in run.records)
+            run = run_experiment(
+                config,
+                Path(tmp) / "run",
+                workers=workers,
+                on_record=lambda *_, done=finished: done.append(time.perf_counter()),
+            )
+        # Steady state: from each worker's first finished trial (its start-up and imports
+        # paid) to the last one.
+        warm = finished[workers - 1 :]
+        steady = (len(warm) - 1) / (warm[-1] - warm[0]) if len(warm) > 1 else float("nan")
         results[workers] = {
             "trials": run.ran,
-            "errors": errors,
+            "errors": sum(r.get("failure") == "error" for r in run.records),
             "wall_s": round(run.wall_s, 3),
             "trials_per_s": round(run.ran / run.wall_s, 4),
+            "steady_trials_per_s": round(steady, 4),
         }
     base, top = results[BENCH_WORKERS[0]], results[BENCH_WORKERS[-1]]
-    scaling = top["trials_per_s"] / base["trials_per_s"]
     report = {
         "config": config.name,
+        "trials": len(config.plan()),
         "workers": {str(w): r for w, r in results.items()},
-        "scaling": round(scaling, 3),
+        "scaling": round(top["trials_per_s"] / base["trials_per_s"], 3),
+        "steady_scaling": round(top["steady_trials_per_s"] / base["steady_trials_per_s"], 3),
     }
     if args.json:
         print(json.dumps(report, indent=2))
-    else:
-        for w, r in results.items():
-            print(
-                f"{w} worker(s): {r['trials']} trials in {r['wall_s']:.1f} s ="
-                f" {r['trials_per_s']:.3f} trials/s ({r['errors']} errors)"
-            )
-        print(f"scaling {BENCH_WORKERS[-1]} vs {BENCH_WORKERS[0]} worker(s): {scaling:.2f}x")
+        return 0
+    for w, r in results.items():
+        print(
+            f"{w} worker(s): {r['trials']} trials in {r['wall_s']:.1f} s ="
+            f" {r['trials_per_s']:.3f} trials/s end to end,"
+            f" {r['steady_trials_per_s']:.3f} trials/s steady ({r['errors']} errors)"
+        )
+    print(
+        f"scaling {BENCH_WORKERS[-1]} vs {BENCH_WORKERS[0]} worker(s): {report['scaling']:.2f}x"
+        f" end to end, {report['steady_scaling']:.2f}x steady"
+    )
     return 0
 
 

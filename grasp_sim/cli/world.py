@@ -15,7 +15,9 @@ def register(commands, bench) -> None:
     p.set_defaults(func=_run_objects)
 
     p = commands.add_parser("scene", help="render one seeded scene: stereo pair, depth, grasp mask")
-    p.add_argument("--object", required=True, help="a library name or a mesh file (OBJ/STL, metres)")
+    p.add_argument(
+        "--object", required=True, help="a library name or a mesh file (OBJ/STL, metres)"
+    )
     p.add_argument("--seed", type=int, default=0, help="pose, lighting and colour seed")
     p.add_argument("--out", required=True, help="output folder (created if missing)")
     p.add_argument(
@@ -38,7 +40,12 @@ def _run_objects(args: argparse.Namespace) -> int:
     from grasp_sim.world.objects import OBJECTS
 
     rows = [
-        {"name": o.name, "class": o.cls, "size_m": [round(v, 4) for v in o.size_m], "mass_kg": o.mass_kg}
+        {
+            "name": o.name,
+            "class": o.cls,
+            "size_m": [round(v, 4) for v in o.size_m],
+            "mass_kg": o.mass_kg,
+        }
         for o in OBJECTS.values()
     ]
     if args.json:
@@ -73,7 +80,9 @@ def _run_scene(args: argparse.Namespace) -> int:
 
     spec = get_object(args.object, grasp_region=args.grasp_region)
     out = _out_dir(args.out)
-    scene = build_scene(spec, np.random.default_rng(args.seed), SceneSettings(with_robot=args.robot))
+    scene = build_scene(
+        spec, np.random.default_rng(args.seed), SceneSettings(with_robot=args.robot)
+    )
     scene.settle(0.2)  # let contacts settle so the images show the object at rest
     left, right = scene.render_stereo()
     depth = scene.render_depth("left")
@@ -98,8 +107,10 @@ def _run_scene(args: argparse.Namespace) -> int:
     }
     (out / "scene.json").write_text(json.dumps(meta, indent=1))
     scene.close()
-    print(f"{spec.name} (seed {args.seed}): wrote left.png right.png depth.npy grasp_mask.png "
-          f"object_mask.png scene.json to {out} ({int(grasp.sum())} grasp pixels)")
+    print(
+        f"{spec.name} (seed {args.seed}): wrote left.png right.png depth.npy grasp_mask.png "
+        f"object_mask.png scene.json to {out} ({int(grasp.sum())} grasp pixels)"
+    )
     return 0
 
 
@@ -118,15 +129,27 @@ def _run_bench_scene(args: argparse.Namespace) -> int:
         scene = build_scene(spec, np.random.default_rng(i), settings)
         times["build_s"].append(time.perf_counter() - t)
         scene.render_stereo()  # first frame creates the GL context
-        for key, fn in (("stereo_s", scene.render_stereo), ("depth_s", scene.render_depth),
-                        ("masks_s", scene.render_masks)):
+        for key, fn in (
+            ("stereo_s", scene.render_stereo),
+            ("depth_s", scene.render_depth),
+            ("masks_s", scene.render_masks),
+        ):
             t = time.perf_counter()
             fn()
             times[key].append(time.perf_counter() - t)
         scene.close()
-    result = {"object": spec.name, "robot": args.robot, **{k: float(np.median(v)) for k, v in times.items()}}
+    result = {
+        "object": spec.name,
+        "robot": args.robot,
+        **{k: float(np.median(v)) for k, v in times.items()},
+    }
     if args.json:
         print(json.dumps(result))
     else:
-        print("  ".join(f"{k} {v * 1000:.1f} ms" if k.endswith("_s") else f"{k} {v}" for k, v in result.items()))
+        print(
+            "  ".join(
+                f"{k} {v * 1000:.1f} ms" if k.endswith("_s") else f"{k} {v}"
+                for k, v in result.items()
+            )
+        )
     return 0

@@ -37,7 +37,10 @@ class GraspSettings:
         hold_s: Hold at the top before judging.
         success_height_m: The object's lowest point must end this far above the table [m].
         control_every: Physics steps per control update (servo targets are set between).
-        max_speed: Any joint speed above this [rad/s or m/s] counts as ``sim_unstable``.
+        max_linear_speed: A free or sliding body faster than this [m/s] counts as
+            ``sim_unstable`` (nothing in a table-top grasp moves at 10 m/s; an object
+            shot out of a deep contact does).
+        max_angular_speed: Likewise for any rotational speed [rad/s].
         joint_noise_rad: Standard deviation of Gaussian noise on the commanded joint
             targets [rad], drawn from the caller's rng (0 = exact).
         ik: IK solver settings.
@@ -53,7 +56,8 @@ class GraspSettings:
     hold_s: float = 2.0
     success_height_m: float = 0.05
     control_every: int = 5
-    max_speed: float = 50.0
+    max_linear_speed: float = 10.0
+    max_angular_speed: float = 200.0
     joint_noise_rad: float = 0.0
     ik: IKSettings = DEFAULT_IK
     approach: ApproachSettings = DEFAULT_APPROACH
@@ -132,16 +136,32 @@ class _Runner:
         self.rng, self.on_frame, self.frame_every = rng, on_frame, frame_every
         self.dt = model.opt.timestep * settings.control_every
         self.warnings0 = data.warning.number.copy()
+        # Velocity feed-forward: a position servo kp (q* - q) - kv qdot lags a moving target
+        # by kv/kp * qdot*; commanding q* + kv/kp * qdot* turns it into a PD tracker.
+        kp = model.actuator_gainprm[h.arm_act, 0]
+        kv = -model.actuator_biasprm[h.arm_act, 2]
+        self.lead = kv / kp
+        self.linear = np.zeros(model.nv, dtype=bool)
+        for j in range(model.njnt):
+            adr = model.jnt_dofadr[j]
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+                self.linear[adr : adr + 3] = True
+            elif model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+                self.linear[adr] = True
         self.frames = 0
         self.steps = 0
 
-    def run(self, duration: float, arm: Callable[[float], np.ndarray], close: float) -> None:
+    def run(
+        self, duration: float, arm: Callable[[float], np.ndarray], close, spread: float
+    ) -> None:
         """Runs ``duration`` seconds; arm(s) gives the arm target at phase s in [0, 1]."""
         n = max(1, int(round(duration / self.dt)))
         d = self.data
-        d.ctrl[self.h.hand_act] = hand.hand_ctrl(close)
+        d.ctrl[self.h.hand_act] = hand.hand_ctrl(close, spread)
         for i in range(n):
-            q = arm((i + 1) / n)
+            s = (i + 1) / n
+            qd = (arm(min(1.0, s + 0.5 / n)) - arm(s - 0.5 / n)) * n / duration
+            q = arm(s) + self.lead * qd
             if self.s.joint_noise_rad > 0:
                 q = q + self.rng.normal(0.0, self.s.joint_noise_rad, q.shape)
             d.ctrl[self.h.arm_act] = q
@@ -156,7 +176,12 @@ class _Runner:
         d = self.data
         if np.any(d.warning.number != self.warnings0):
             raise _Unstable("MuJoCo warning")
-        if not np.all(np.isfinite(d.qvel)) or np.max(np.abs(d.qvel)) > self.s.max_speed:
+        speed = np.abs(d.qvel)
+        if not np.all(np.isfinite(speed)):
+            raise _Unstable("NaN")
+        if np.any(speed[self.linear] > self.s.max_linear_speed) or np.any(
+            speed[~self.linear] > self.s.max_angular_speed
+        ):
             raise _Unstable("runaway speed")
 
 
@@ -164,36 +189,47 @@ def _resolve_body(model: mujoco.MjModel, body: int | str) -> int:
     return model.body(body).id if isinstance(body, str) else int(body)
 
 
-def plan_grasp(
-    target_world: np.ndarray, q_start: np.ndarray, settings: GraspSettings = DEFAULT_GRASP
-) -> tuple[list[np.ndarray], float, bool]:
-    """IK for the pre-grasp, the straight approach, the grasp and the lift.
+@dataclass(frozen=True)
+class GraspPlan:
+    """Joint waypoints of a grasp: pre-grasp, straight approach (ending at the grasp), lift.
 
-    Returns:
-        (joint waypoints [pre, approach..., grasp, lift], worst position error [m],
-        all converged).
+    Attributes:
+        waypoints: (7,) joint vectors [rad]; empty where IK failed.
+        spread: F1/F2 spread to hold throughout [rad].
+        preshape: (3,) finger closure (0..1) held during the move and the approach.
+        ik_pos_err_m: Largest IK position error among the solves [m].
+        reachable: Every solve converged.
     """
+
+    waypoints: tuple[np.ndarray, ...]
+    spread: float
+    preshape: tuple[float, float, float]
+    ik_pos_err_m: float
+    reachable: bool
+
+
+def plan_grasp(target_world: np.ndarray, settings: GraspSettings = DEFAULT_GRASP) -> GraspPlan:
+    """IK for the pre-grasp, the points of the straight approach, and the lift."""
     poses = grasp_poses(target_world, settings.approach)
-    # Seed the pre-grasp from home: the grasp family that home was chosen next to.
-    waypoints, worst = [], 0.0
-    targets = [poses.pregrasp]
-    for k in range(1, settings.approach_waypoints + 1):
+    targets = []
+    for k in range(settings.approach_waypoints + 1):
         T = poses.pregrasp.copy()
         T[:3, 3] += (poses.grasp[:3, 3] - poses.pregrasp[:3, 3]) * k / settings.approach_waypoints
         targets.append(T)
     lift = poses.grasp.copy()
     lift[:3, 3] += [0.0, 0.0, settings.lift_m]
     targets.append(lift)
-    q = HOME_QPOS
+    # Seed from home, the pose the arm starts in (and the grasp family it was chosen next
+    # to); each later point from the previous solution, so the path stays on one branch.
+    q, worst, waypoints = HOME_QPOS, 0.0, []
     for T in targets:
         r = solve_ik(T, q, settings.ik)
         worst = max(worst, r.pos_err_m)
         if not r.converged:
-            return waypoints, worst, False
+            return GraspPlan((), poses.spread, poses.preshape, worst, False)
         q = r.q
         waypoints.append(q)
-    del q_start  # the trajectory starts wherever the arm is; the seed is home
-    return waypoints, worst, True
+    return GraspPlan(tuple(waypoints), poses.spread, poses.preshape, worst, True)
 
 
 def execute_grasp(
@@ -224,7 +260,7 @@ def execute_grasp(
         ``dropped``: held at the end of the lift, but not at the end of the hold (it
             slipped out or fell during the hold).
         ``sim_unstable``: a MuJoCo warning was raised, or a NaN or a joint speed above
-            ``max_speed`` appeared; the run stops there.
+            ``max_linear_speed`` / ``max_angular_speed`` appeared; the run stops there.
 
     Args:
         model, data: A compiled scene with the robot (data is advanced in place).
@@ -243,7 +279,8 @@ def execute_grasp(
     h = RobotHandles.from_model(model, names)
     body = _resolve_body(model, object_body)
     q_start = data.qpos[h.qpos].copy()
-    waypoints, ik_err, ok = plan_grasp(target_world, q_start, settings)
+    plan = plan_grasp(target_world, settings)
+    ik_err, ok, waypoints = plan.ik_pos_err_m, plan.reachable, plan.waypoints
 
     def result(failure: str | None, touching: bool, lift: float, sim_time: float, frames: int):
         return GraspResult(
@@ -277,17 +314,18 @@ def execute_grasp(
     pre, *approach, lift_q = waypoints
     grasp_q = approach[-1]
     try:
-        runner.run(settings.move_s, segment(q_start, pre), close=0.0)
+        runner.run(settings.move_s, segment(q_start, pre), close=plan.preshape, spread=plan.spread)
         per = settings.approach_s / len(approach)
         qa = pre
         for qb in approach:
             # Linear in joint space between close IK points: a straight line in space.
-            runner.run(per, lambda s, qa=qa, qb=qb: qa + (qb - qa) * s, close=0.0)
+            line = lambda s, qa=qa, qb=qb: qa + (qb - qa) * s  # noqa: E731
+            runner.run(per, line, close=plan.preshape, spread=plan.spread)
             qa = qb
-        runner.run(settings.close_s, lambda s: grasp_q, close=1.0)
-        runner.run(settings.lift_s, segment(grasp_q, lift_q), close=1.0)
+        runner.run(settings.close_s, lambda s: grasp_q, close=1.0, spread=plan.spread)
+        runner.run(settings.lift_s, segment(grasp_q, lift_q), close=1.0, spread=plan.spread)
         lifted, _ = held()
-        runner.run(settings.hold_s, lambda s: lift_q, close=1.0)
+        runner.run(settings.hold_s, lambda s: lift_q, close=1.0, spread=plan.spread)
     except _Unstable:
         return result("sim_unstable", False, 0.0, data.time - sim0, runner.frames)
     ok_end, touching = held()

@@ -14,7 +14,7 @@ from grasp_sim.experiments.config import (
     load_config,
     parse_config,
     trial_seed,
-    validate_names,
+    validate_config,
 )
 from grasp_sim.experiments.report import build_summary, format_table, write_report
 from grasp_sim.experiments.runner import RunResult, read_log, run_experiment
@@ -35,7 +35,7 @@ __all__ = [
     "run_experiment",
     "summarize",
     "trial_seed",
-    "validate_names",
+    "validate_config",
     "wilson_interval",
     "write_report",
 ]

@@ -29,7 +29,7 @@ from grasp_sim.experiments.stats import ERROR, STAGES
 BACKENDS = ("process", "ray")
 # One BLAS/OpenMP thread a worker: the workers already fill the cores.
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-_RAY_POLL_S = 0.5  # how often the Ray loop looks for overdue trials
+_RAY_POLL_S = 0.2  # how often the Ray loop looks for overdue trials
 
 _trial_fns: dict[str, Callable[[dict], dict]] = {}
 
@@ -157,62 +157,114 @@ def run_ray(
     timeout_s: float,
     address: str | None = None,
 ) -> Iterator[dict[str, Any]]:
-    """Runs trials as Ray tasks; yields records as they finish.
+    """Runs trials on Ray actors, one trial at a time each; yields records as they finish.
 
     Args:
         address: A Ray cluster's address; None starts a local Ray with ``workers`` CPUs.
-        workers: Trials in flight at once (default: the cluster's CPUs).
+        workers: Actors, hence trials in flight (default: the cluster's CPUs).
 
-    At most ``workers`` tasks are in flight, so a task starts when it is submitted and
-    its time limit can be counted from then.
+    Long-lived actors, like the process pool's workers, pay their start-up and imports
+    once, and a trial's time limit counts from when an idle actor takes it. An actor
+    whose trial times out or that dies is killed and replaced.
     """
     ray = import_ray()
     started_here = not ray.is_initialized()
     if started_here:
-        env = dict(WORKER_ENV)
-        if address is None:
-            # A local Ray's workers must import what this process imports (a test's
-            # trial module, say); a cluster's must bring their own.
-            env["PYTHONPATH"] = os.pathsep.join(_extra_sys_path())
-        try:
-            ray.init(
-                address=address,
-                num_cpus=workers if address is None else None,
-                include_dashboard=False,
-                log_to_driver=False,
-                logging_level=logging.ERROR,
-                runtime_env={"env_vars": env},
-            )
-        except (ConnectionError, ValueError, RuntimeError) as exc:
-            where = f"the Ray cluster at {address!r}" if address else "a local Ray"
-            raise ConfigError(f"cannot start or reach {where}: {_describe(exc)}") from None
+        _init_ray(ray, address, workers)
+    actor_class = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(TrialWorker)
+    actors: set[Any] = set()
+    starting: dict[Any, Any] = {}  # ready() ref -> actor
+    running: dict[Any, tuple[Any, Trial, float]] = {}  # run() ref -> (actor, trial, start)
+    idle: list[Any] = []
+
+    def spawn() -> None:
+        actor = actor_class.remote(trial_fn)
+        actors.add(actor)
+        starting[actor.ready.remote()] = actor
+
+    def retire(actor: Any) -> None:
+        actors.discard(actor)
+        ray.kill(actor, no_restart=True)
+
     try:
         slots = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-        remote = ray.remote(num_cpus=1, max_retries=0)(execute_trial)
+        for _ in range(min(slots, len(trials))):
+            spawn()
         queue = deque(trials)
-        pending: dict[Any, tuple[Trial, float]] = {}
-        while queue or pending:
-            while queue and len(pending) < slots:
-                trial = queue.popleft()
-                pending[remote.remote(trial_fn, trial, dict(settings))] = (trial, time.monotonic())
-            ready, _ = ray.wait(list(pending), num_returns=1, timeout=_RAY_POLL_S)
+        settings = dict(settings)
+        while queue or running:
+            while queue and idle:
+                actor, trial = idle.pop(), queue.popleft()
+                running[actor.run.remote(trial, settings)] = (actor, trial, time.monotonic())
+            ready, _ = ray.wait([*starting, *running], num_returns=1, timeout=_RAY_POLL_S)
             for ref in ready:
-                trial, _ = pending.pop(ref)
+                if ref in starting:
+                    actor = starting.pop(ref)
+                    try:
+                        ray.get(ref)
+                    except ray.exceptions.RayError as exc:
+                        raise RuntimeError(
+                            f"a Ray worker failed to start: {_describe(exc)}"
+                        ) from exc
+                    idle.append(actor)
+                    continue
+                actor, trial, _ = running.pop(ref)
                 try:
-                    yield ray.get(ref)
-                except ray.exceptions.WorkerCrashedError:
-                    yield error_record(trial, "worker died")
-                except ray.exceptions.RayError as exc:
-                    yield error_record(trial, _describe(exc))
+                    record = ray.get(ref)
+                    idle.append(actor)
+                except ray.exceptions.RayActorError:
+                    record = error_record(trial, "worker died")
+                    retire(actor)
+                    spawn()
+                yield record
             now = time.monotonic()
-            for ref, (trial, start) in list(pending.items()):
+            for ref, (actor, trial, start) in list(running.items()):
                 if now - start > timeout_s:
-                    ray.cancel(ref, force=True)
-                    del pending[ref]
+                    del running[ref]
+                    retire(actor)
+                    spawn()
                     yield error_record(trial, f"timed out after {timeout_s:g} s", timeout_s)
     finally:
+        for actor in list(actors):
+            retire(actor)
         if started_here:
             ray.shutdown()
+
+
+class TrialWorker:
+    """A Ray actor that runs trials with one trial callable (its imports paid once)."""
+
+    def __init__(self, trial_fn: str):
+        self._trial_fn = trial_fn
+
+    def ready(self) -> bool:
+        """Imports the trial callable; returns once the actor can take trials."""
+        resolve_trial_fn(self._trial_fn)
+        return True
+
+    def run(self, trial: Trial, settings: Mapping[str, Any]) -> dict[str, Any]:
+        """Runs one trial (see :func:`execute_trial`)."""
+        return execute_trial(self._trial_fn, trial, settings)
+
+
+def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
+    env = dict(WORKER_ENV)
+    if address is None:
+        # A local Ray's workers must import what this process imports (a test's trial
+        # module, say); a cluster's must bring their own.
+        env["PYTHONPATH"] = os.pathsep.join(_extra_sys_path())
+    try:
+        ray.init(
+            address=address,
+            num_cpus=workers if address is None else None,
+            include_dashboard=False,
+            log_to_driver=False,
+            logging_level=logging.ERROR,
+            runtime_env={"env_vars": env},
+        )
+    except (ConnectionError, ValueError, RuntimeError) as exc:
+        where = f"the Ray cluster at {address!r}" if address else "a local Ray"
+        raise ConfigError(f"cannot start or reach {where}: {_describe(exc)}") from None
 
 
 def import_ray() -> Any:

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from grasp_sim.exceptions import ConfigError, InputFileError, UnknownNameError
+from grasp_sim.exceptions import ConfigError, InputFileError
 from grasp_sim.paths import EXPERIMENTS_DIR
 
 try:
@@ -41,8 +41,6 @@ except ModuleNotFoundError:  # Python 3.10: the same parser, packaged as tomli
 DEFAULT_TRIAL_FN = "grasp_sim.episode:run_trial"
 # Generous against the ~3 s of an episode: a worker's first trial also pays its imports.
 DEFAULT_TIMEOUT_S = 180.0
-# Grasp-point sources that are not trained feature sets (DESIGN.md, "Names").
-BASELINES = ("oracle", "random")
 DEFAULT_CONFIG = "default"
 
 _REQUIRED = ("features", "objects", "trials", "seed")
@@ -207,7 +205,7 @@ def resolve_config_path(config: str | Path | None) -> Path:
 
 def load_config(config: str | Path | None = None) -> ExperimentConfig:
     """Reads and checks a TOML experiment config (its names are checked by
-    :func:`validate_names`).
+    :func:`validate_config`).
 
     Args:
         config: See :func:`resolve_config_path`.
@@ -278,23 +276,29 @@ def parse_config(data: Mapping[str, Any], *, name: str = "experiment") -> Experi
     )
 
 
-def validate_names(config: ExperimentConfig) -> None:
-    """Checks that every feature set and object of ``config`` exists.
+def validate_config(config: ExperimentConfig) -> None:
+    """Checks what a worker would trip over: names, and the episode settings.
 
     Raises:
         UnknownNameError: An unknown feature set or object name.
         MeshError: An object mesh that cannot be loaded.
+        ConfigError: Episode settings the episode does not know (default trial function).
+        ModelFileError: A feature set without its trained model (default trial function).
     """
-    # Lazy: the world and vision packages are heavy, and a config can be parsed without them.
-    from grasp_sim.vision import FEATURE_SETS
+    # Lazy: the episode, world and vision packages are heavy, and a config parses without them.
+    from grasp_sim.episode import BASELINES, EpisodeSettings, check_source
+    from grasp_sim.vision import load_model
     from grasp_sim.world.objects import get_object
 
-    known = (*FEATURE_SETS, *BASELINES)
     for features in config.features:
-        if features not in known:
-            raise UnknownNameError("feature set", features, known)
+        check_source(features)
     for obj in config.objects:
         get_object(obj)
+    if config.trial_fn == DEFAULT_TRIAL_FN:
+        EpisodeSettings.from_dict(config.settings())
+        for features in config.features:
+            if features not in BASELINES:
+                load_model(features)
 
 
 def _names(key: str, value: Any) -> tuple[str, ...]:

@@ -81,13 +81,18 @@ def format_table(summary: Summary) -> str:
     return _markdown_table(head, rows)
 
 
-def format_markdown(summary: Summary) -> str:
-    """The whole report as Markdown."""
-    level = round(CONFIDENCE * 100)
-    per_object = [
+def format_object_table(summary: Summary) -> str:
+    """Successes/trials and Wilson interval per object x feature set (* differs from full)."""
+    rows = [
         [obj] + [_cell(summary.cells[obj, fs]) for fs in summary.features]
         for obj in summary.objects
     ]
+    return _markdown_table(["object", *summary.features], rows)
+
+
+def format_markdown(summary: Summary) -> str:
+    """The whole report as Markdown."""
+    level = round(CONFIDENCE * 100)
     failures = [
         [fs] + [str(summary.overall[fs].failures.get(code, 0)) for code in summary.failure_codes]
         for fs in summary.features
@@ -111,7 +116,7 @@ def format_markdown(summary: Summary) -> str:
         "",
         "successes/trials and the interval; * differs from `full` on that object.",
         "",
-        _markdown_table(["object", *summary.features], per_object),
+        format_object_table(summary),
         "",
         "## Failure codes per feature set",
         "",

@@ -19,7 +19,7 @@ from typing import Any
 
 from grasp_sim.exceptions import ConfigError, OutputDirError
 from grasp_sim.experiments import backends
-from grasp_sim.experiments.config import ExperimentConfig, Trial, parse_config, validate_names
+from grasp_sim.experiments.config import ExperimentConfig, Trial, parse_config, validate_config
 
 EXPERIMENT_FILE = "experiment.json"
 LOG_FILE = "trials.jsonl"
@@ -56,7 +56,7 @@ def run_experiment(
     address: str | None = None,
     resume: bool = False,
     on_record: OnRecord | None = None,
-    check_names: bool = True,
+    validate: bool = True,
 ) -> RunResult:
     """Runs every trial of ``config`` not yet in ``out_dir``'s log.
 
@@ -68,7 +68,7 @@ def run_experiment(
         address: Ray cluster address (``ray`` backend only; None = a local Ray).
         resume: Continue the experiment already in ``out_dir``.
         on_record: Called after each record is logged with (record, done, total).
-        check_names: Check object and feature-set names before any trial.
+        validate: Check names and episode settings before any trial (:func:`validate_config`).
 
     Raises:
         ConfigError: Unknown backend, bad worker count, trial function not importable.
@@ -81,8 +81,8 @@ def run_experiment(
         raise ConfigError(f"workers must be >= 1, not {workers}")
     if address is not None and backend != "ray":
         raise ConfigError("--address needs --backend ray")
-    if check_names:
-        validate_names(config)
+    if validate:
+        validate_config(config)
     backends.resolve_trial_fn(config.trial_fn)
     if backend == "ray":
         backends.import_ray()

@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 CONFIDENCE = 0.95
 REFERENCE = "full"  # every other feature set is compared against this one
 ERROR = "error"  # the failure code of a trial that did not run to an outcome
-STAGES = ("render_s", "classify_s", "stereo_s", "ik_s", "sim_s", "total_s")
+# The stages of an episode record's timings (grasp_sim.episode.TIMING_KEYS).
+STAGES = ("build_s", "render_s", "classify_s", "stereo_s", "ik_s", "sim_s", "total_s")
 ALL = "all"  # the object label of a feature set's tally over every object
 
 
@@ -38,6 +38,8 @@ def wilson_interval(
     """
     if trials == 0:
         return math.nan, math.nan
+    from scipy import stats  # lazy: a second of import that trial workers need not pay
+
     ci = stats.binomtest(successes, trials).proportion_ci(confidence, method="wilson")
     return float(ci.low), float(ci.high)
 
@@ -50,6 +52,8 @@ def fisher_p(successes_a: int, trials_a: int, successes_b: int, trials_b: int) -
     """
     if trials_a == 0 or trials_b == 0:
         return math.nan
+    from scipy import stats
+
     table = [[successes_a, trials_a - successes_a], [successes_b, trials_b - successes_b]]
     return float(stats.fisher_exact(table, alternative="two-sided").pvalue)
 

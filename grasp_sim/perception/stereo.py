@@ -6,6 +6,10 @@ episode is the error of real block matching: ``cv2.stereoRectify`` from the rig'
 calibration, ``cv2.StereoSGBM`` with sub-pixel disparity, ``Q``-matrix reprojection,
 and the rectified-left camera frame back to the world through ``T_world_left``.
 
+Limits (as on a real head): a blank region has no disparity (None); at the occluding
+contour of a curved object the two eyes see different surface points, so a silhouette
+pixel triangulates up to ~1 cm behind the surface at 0.6 m (a 3-4 cm radius bottle).
+
 Only the grasp pixel's depth is needed, so :func:`triangulate` matches a band of
 rectified rows around it (a few ms) instead of the whole 640x480 pair (~100 ms).
 Frames: camera frames follow OpenCV (x right, y down, z forward); ``rig.T_world_left``

@@ -1,8 +1,16 @@
 """Where the hand goes for a grasp point: an approach from the robot's right (-y).
 
-The palm faces +y (tool z = +y), the fingers close in the horizontal plane: F1 and F2
-side by side (one above the other) on one side of the object, the thumb F3 on the
-other, so that the three fingers wrap around an upright object (cylindrical power grasp).
+The palm faces +y (tool z = +y) and the fingers close in the horizontal plane. Two grips:
+
+- ``"power"`` (spread 0): F1 and F2 side by side, one above the other, on one side of the
+  object, the thumb F3 on the other; the three fingers wrap an upright object
+  (cylindrical power grasp). Opening between the pads: 0.086 m.
+- ``"pinch"`` (spread pi/2): the hand rolled a quarter turn so that F1 and F2 face each
+  other across the object at the grasp height (opening 0.136 m) and the thumb comes
+  down on it from above: takes boxes across their diagonal and mugs with their handle.
+
+A point too low for the palm to pass above the table (a flat object) is taken from
+above instead, the palm facing down and the fingertips just above the table.
 """
 
 from __future__ import annotations
@@ -11,7 +19,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grasp_sim.exceptions import ConfigError
 from grasp_sim.world import layout
+
+GRIPS = ("power", "pinch")
+SPREAD = {"power": 0.0, "pinch": np.pi / 2}  # [rad] F1/F2 spread of each grip
+# Finger closure (0 open .. 1 closed; F1, F2, F3) held during the approach. The pinch
+# folds the thumb to 90 deg over the upper palm, where it cannot catch a tall object's
+# top and serves as the palm's contact instead.
+PRESHAPE = {"power": (0.0, 0.0, 0.0), "pinch": (0.0, 0.0, 90.0 / 140.0)}
+# Tool frame (grasp centre) to the open fingertips along the approach [m]: palm surface
+# 0.084 and fingers 0.07 + 0.056 out of the flange, tool at 0.12 (assets/wam/README.md).
+FINGERTIP_REACH_M = 0.084 + 0.07 + 0.056 - 0.12
 
 
 @dataclass(frozen=True)
@@ -19,24 +38,38 @@ class ApproachSettings:
     """How the grasp and pre-grasp poses follow from a target point.
 
     Attributes:
+        grip: "power" or "pinch" (see the module docstring).
         depth_m: The grasp centre goes this far past the target surface point along the
             approach (+y). The palm is 0.036 m behind the grasp centre, so 0.03 stops the
             palm 6 mm short of the surface.
-        standoff_m: The pre-grasp is this far back (-y) from the grasp pose: clear of
-            the object with the fingers open (they reach 0.126 m out of the palm).
+        standoff_m: The pre-grasp is this far back along the approach from the grasp
+            pose: clear of the object with the fingers open.
         drop_m: The grasp centre goes this far below the target point: a point picked
             as the upper-rightmost of a grasp region lies near the region's top edge, and
-            centring the fingers a little lower keeps all three on the object.
-        min_height_m: Lowest grasp centre above the table top: the palm and the lower
-            finger (both reach 0.0375 m below the centre) stay clear of the table.
-        thumb_far: Thumb (F3) on the far side (+x) of the object; else on the near side.
+            centring the fingers a little lower keeps them all on the object.
+        min_height_m: Lowest side-grasp centre above the table top: the palm and the
+            lower finger (0.045 m below the centre at most) stay clear of the table.
+        low_object_m: Target points lower than this above the table are grasped from
+            above (the palm cannot get low enough from the side).
+        top_offset_m: (dx, dy) from the target to the grasp centre for a grasp from
+            above [m]: the upper-rightmost point of a flat object is its far right corner,
+            so its middle lies behind (-x) and left (+y) of it.
+        top_clearance_m: Height of the open fingertips above the table top for a grasp
+            from above [m].
     """
 
+    grip: str = "pinch"
     depth_m: float = 0.03
     standoff_m: float = 0.10
     drop_m: float = 0.03
-    min_height_m: float = 0.04
-    thumb_far: bool = True
+    min_height_m: float = 0.045
+    low_object_m: float = 0.05
+    top_offset_m: tuple[float, float] = (-0.02, 0.015)
+    top_clearance_m: float = 0.006
+
+    def __post_init__(self) -> None:
+        if self.grip not in GRIPS:
+            raise ConfigError(f"unknown grip {self.grip!r}; known: {', '.join(GRIPS)}")
 
 
 DEFAULT_APPROACH = ApproachSettings()
@@ -44,20 +77,27 @@ DEFAULT_APPROACH = ApproachSettings()
 
 @dataclass(frozen=True)
 class GraspPoses:
-    """World poses (4, 4) of the tool frame: pre-grasp, then grasp."""
+    """World poses (4, 4) of the tool frame, pre-grasp then grasp, and the hand's shape."""
 
     pregrasp: np.ndarray
     grasp: np.ndarray
+    spread: float
+    preshape: tuple[float, float, float]
+    from_above: bool
 
 
-def approach_rotation(thumb_far: bool = True) -> np.ndarray:
-    """Tool orientation (3, 3) for the approach from the right: tool z = world +y.
+def approach_rotation(grip: str = "pinch", from_above: bool = False) -> np.ndarray:
+    """Tool orientation (3, 3) in the world: columns are the tool's x, y, z axes.
 
-    The tool's x axis points from the thumb towards F1/F2, so ``thumb_far`` gives x = -x.
+    Tool z (out of the palm) is world +y, or -z from above; the thumb F3 lies on the tool's
+    -x side: on the far side (+x) of the object for "power", on top for "pinch".
     """
     z = np.array([0.0, 1.0, 0.0])
-    x = np.array([-1.0, 0.0, 0.0]) if thumb_far else np.array([1.0, 0.0, 0.0])
-    return np.column_stack([x, np.cross(z, x), z])
+    x = np.array([-1.0, 0.0, 0.0]) if grip == "power" else np.array([0.0, 0.0, -1.0])
+    R = np.column_stack([x, np.cross(z, x), z])
+    if from_above:  # pitch the palm down a quarter turn about world x
+        R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]) @ R
+    return R
 
 
 def grasp_poses(
@@ -68,17 +108,31 @@ def grasp_poses(
     Args:
         target_world: (3,) grasp point [m], world frame (a point on the object surface
             facing -y, e.g. the triangulated upper-rightmost good pixel).
-        settings: Offsets.
+        settings: Grip and offsets.
 
     Returns:
         GraspPoses, tool frame in the world.
     """
+    s = settings
     p = np.asarray(target_world, dtype=float).copy()
-    R = approach_rotation(settings.thumb_far)
-    p[2] = max(p[2] - settings.drop_m, layout.TABLE_TOP_Z + settings.min_height_m)
+    from_above = p[2] - layout.TABLE_TOP_Z < s.low_object_m
+    grip = s.grip
+    R = approach_rotation(grip, from_above)
+    if from_above:
+        centre = p + [*s.top_offset_m, 0.0]
+        centre[2] = layout.TABLE_TOP_Z + s.top_clearance_m + FINGERTIP_REACH_M
+    else:
+        centre = p + R[:, 2] * s.depth_m
+        centre[2] = max(p[2] - s.drop_m, layout.TABLE_TOP_Z + s.min_height_m)
     grasp = np.eye(4)
     grasp[:3, :3] = R
-    grasp[:3, 3] = p + R[:, 2] * settings.depth_m
+    grasp[:3, 3] = centre
     pre = grasp.copy()
-    pre[:3, 3] = grasp[:3, 3] - R[:, 2] * settings.standoff_m
-    return GraspPoses(pregrasp=pre, grasp=grasp)
+    pre[:3, 3] = centre - R[:, 2] * s.standoff_m
+    return GraspPoses(
+        pregrasp=pre,
+        grasp=grasp,
+        spread=SPREAD[grip],
+        preshape=PRESHAPE[grip],
+        from_above=from_above,
+    )

@@ -99,8 +99,8 @@ def solve_ik(
     q_ref = np.clip(HOME_QPOS if q0 is None else np.asarray(q0, dtype=float), lo, hi)
     q = q_ref.copy()
     best = (np.inf, q.copy(), np.inf, np.inf)
-    it = 0
-    for it in range(1, settings.max_iters + 1):
+    iterations = 0
+    for iterations in range(1, settings.max_iters + 1):  # noqa: B007 (reported)
         pin.framesForwardKinematics(model, data, q)
         # Residual of the current pose seen from the target, in the tool's local frame.
         d_m = target.actInv(data.oMf[fid])
@@ -115,9 +115,11 @@ def solve_ik(
         J = pin.Jlog6(d_m) @ J
         JJt = J @ J.T + settings.damping * np.eye(6)
         dq = -J.T @ np.linalg.solve(JJt, err)
-        # Null-space pull towards the start keeps the elbow where it began.
+        # Null-space pull towards the start keeps the elbow where it began; it fades near
+        # the target, where the damped projection would otherwise leak into the task.
         null = np.eye(7) - J.T @ np.linalg.solve(JJt, J)
-        dq += settings.posture_gain * null @ (q_ref - q)
+        fade = min(1.0, pos_err / 0.01)
+        dq += settings.posture_gain * fade * null @ (q_ref - q)
         dq *= settings.step
         scale = np.max(np.abs(dq)) / settings.max_dq
         if scale > 1.0:
@@ -129,5 +131,5 @@ def solve_ik(
         converged=bool(pos_err < settings.pos_tol and rot_err < settings.rot_tol),
         pos_err_m=pos_err,
         rot_err_rad=rot_err,
-        iterations=it,
+        iterations=iterations,
     )

@@ -42,11 +42,16 @@ _KEYS = (
     "metadata",
 )
 
-# sklearn minimises C * sum(log-loss) + |w|^2 / 2 on standardised features. This C makes the
-# ridge vanish against the likelihood for any realistic sample (so the fit is maximum
-# likelihood in effect) while keeping the optimum finite on separable data.
-_ML_C = 1e4
-_MAX_ITER = 500
+# sklearn minimises C * sum(log-loss) + |w|^2 / 2. With C = 1 / (RIDGE * n) that is the mean
+# log-loss plus RIDGE / 2 |w|^2 on whitened features: a ridge far below the likelihood's
+# curvature (so the fit is maximum likelihood in effect) that keeps separable data finite.
+RIDGE = 1e-5
+# Principal directions whose variance is below this fraction of the largest are dropped
+# before fitting: they are exact linear combinations up to float32 rounding (the 500
+# features are strongly correlated, paper Fig. 1) and would only amplify noise.
+_EIG_FLOOR = 1e-6
+_MAX_ITER = 1000
+_CHUNK_ROWS = 65_536  # rows standardised at once while whitening (bounds memory)
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,15 +173,16 @@ class GraspClassifier:
         if name not in FEATURE_SETS:
             raise ModelFileError(f"model file {path} is for unknown feature set {name!r}")
         fs = FEATURE_SETS[name]
-        if expect is not None and get_feature_set(expect).name != name:
-            raise ModelFileError(
-                f"model file {path} is for feature set {name!r}, not {get_feature_set(expect).name!r}"
-            )
+        wanted = None if expect is None else get_feature_set(expect).name
+        if wanted is not None and wanted != name:
+            raise ModelFileError(f"model file {path} is for feature set {name!r}, not {wanted!r}")
         if dim != fs.dim or theta.shape != (fs.dim,):
             raise ModelFileError(
                 f"model file {path}: feature set {name!r} has dim {fs.dim}, the file holds "
                 f"{theta.size} weights"
             )
+        if not (np.isfinite(theta).all() and np.isfinite(bias)):
+            raise ModelFileError(f"model file {path} holds non-finite weights")
         if energy not in {e.value for e in Energy}:
             raise ModelFileError(f"model file {path} names unknown energy {energy!r}")
         if not isinstance(metrics, dict) or not isinstance(metadata, dict):
@@ -252,6 +258,25 @@ def fingerprint(x: np.ndarray, y: np.ndarray) -> str:
     return digest.hexdigest()
 
 
+def _whitening(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean (D,), scale (D,) and whitening matrix (D, K) of the rows of ``x``.
+
+    ``z = ((x - mean) / scale) @ white`` has zero mean and identity covariance; directions
+    with relative variance below _EIG_FLOOR are left out (K <= D).
+    """
+    mean = x.mean(axis=0, dtype=np.float64)
+    scale = x.std(axis=0, dtype=np.float64)
+    scale[scale < 1e-12] = 1.0  # a constant feature carries nothing; leave it unscaled
+    mean32, scale32 = mean.astype(np.float32), scale.astype(np.float32)
+    cov = np.zeros((x.shape[1], x.shape[1]))
+    for start in range(0, len(x), _CHUNK_ROWS):
+        z = (x[start : start + _CHUNK_ROWS] - mean32) / scale32
+        cov += (z.T @ z).astype(np.float64)
+    eigval, eigvec = np.linalg.eigh(cov / len(x))
+    keep = eigval > _EIG_FLOOR * eigval.max()
+    return mean, scale, eigvec[:, keep] / np.sqrt(eigval[keep])
+
+
 def fit(
     x: np.ndarray,
     y: np.ndarray,
@@ -265,9 +290,10 @@ def fit(
 ) -> GraspClassifier:
     """Fits theta and bias by maximum likelihood (logistic regression, eq. 1).
 
-    Features are standardised for the solver (L-BFGS) and the scaling is folded back into
-    theta and bias, so inference reads raw features. The only penalty is a vanishing ridge
-    (C = 1e4 on standardised features) that keeps separable data finite.
+    The solver (scikit-learn's L-BFGS) sees standardised, PCA-whitened features, which makes
+    the strongly correlated filter energies well conditioned; the transform is folded back
+    into theta and bias, so inference reads raw features. The only penalty is a vanishing
+    ridge (RIDGE = 1e-5 times the mean log-loss's scale) that keeps separable data finite.
 
     Args:
         x: Features, shape (N, fs.dim), float32 or float64.
@@ -280,8 +306,12 @@ def fit(
         data_fingerprint: Digest of the training data; by default one of (x, y).
 
     Returns:
-        The classifier, with metrics (accuracy, log-loss, n, positives, iterations, fit_s).
+        The classifier; its metrics hold n, positives, accuracy, log_loss (on the training
+        sample), iterations, fit_s, balanced and ridge.
     """
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
     from sklearn.linear_model import LogisticRegression
 
     fs = get_feature_set(fs)
@@ -296,23 +326,28 @@ def fit(
         raise ValueError(f"labels must contain both 0 and 1, got {classes.tolist()}")
     start = time.perf_counter()
     x = x.astype(np.float32, copy=False)
-    mean = x.mean(axis=0, dtype=np.float64)
-    std = x.std(axis=0, dtype=np.float64)
-    std[std < 1e-12] = 1.0  # a constant feature carries no information; leave it unscaled
-    z = (x - mean.astype(np.float32)) / std.astype(np.float32)
+    mean, scale, white = _whitening(x)
+    # One projection of raw rows: ((x - mean) / scale) @ white == x @ proj - offset.
+    proj = (white / scale[:, None]).astype(np.float32)
+    z = x @ proj
+    z -= (mean @ (white / scale[:, None])).astype(np.float32)
     model = LogisticRegression(
-        C=_ML_C,
+        C=1.0 / (RIDGE * len(y)),
         class_weight="balanced" if balanced else None,
         solver="lbfgs",
         max_iter=_MAX_ITER,
         random_state=int(rng.integers(2**31 - 1)),
     )
-    model.fit(z, y)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConvergenceWarning)
+        model.fit(z, y)
+    converged = not any(issubclass(w.category, ConvergenceWarning) for w in caught)
     fit_s = time.perf_counter() - start
     w = model.coef_.ravel().astype(np.float64)
-    theta = w / std
+    theta = (white @ w) / scale
     bias = float(model.intercept_[0] - np.dot(theta, mean))
     logit = z @ w.astype(np.float32) + np.float32(model.intercept_[0])
+    del z
     prob = 1.0 / (1.0 + np.exp(-np.clip(logit, -80, 80)))
     eps = 1e-12
     metrics = {
@@ -321,9 +356,11 @@ def fit(
         "accuracy": float(np.mean((prob >= 0.5) == (y == 1))),
         "log_loss": float(-np.mean(y * np.log(prob + eps) + (1 - y) * np.log(1 - prob + eps))),
         "iterations": int(np.max(model.n_iter_)),
+        "converged": converged,
+        "components": int(white.shape[1]),
         "fit_s": round(fit_s, 3),
         "balanced": balanced,
-        "C": _ML_C,
+        "ridge": RIDGE,
     }
     return GraspClassifier(
         feature_set=fs,

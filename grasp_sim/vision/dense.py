@@ -12,19 +12,21 @@ the correlations accumulate into the output. Numbers: ``grasp-sim bench classify
 
 from __future__ import annotations
 
+import threading
+
 import cv2
 import numpy as np
 
 from grasp_sim.vision.features import (
     FeatureSet,
     channels8,
-    extended_planes,
     filter_energy,
     get_feature_set,
     prepare_image,
     scale_planes,
 )
 from grasp_sim.vision.filters import DEFAULT_ENERGY, Energy, get_energy
+from grasp_sim.vision.image import to_unit
 
 # Pixels per strip: its few float32 buffers then fit in a core's L2 cache (measured on
 # 640x480: 120-row strips beat whole-image passes by about 25%).
@@ -67,9 +69,10 @@ def dense_logit_map(
     if theta.shape != (fs.dim,):
         raise ValueError(f"theta must have shape ({fs.dim},), got {theta.shape}")
     height, width = image.shape[:2]
-    channels = channels8(image, fs)
     out = np.empty((height, width), dtype=np.float32)
-    _window_logits(out, extended_planes(channels, fs.pad), fs, window_kernels(fs, theta), energy, bias)
+    workspace = _workspace(fs, height, width)
+    channels = channels8(image, fs)
+    workspace.window_logits(out, channels, window_kernels(fs, theta), energy, bias)
     if fs.scales:
         _add_scale_logits(out, scale_planes(channels, fs), fs, theta, energy)
     return out
@@ -94,55 +97,115 @@ def _add_scale_logits(
         for filt, weight in zip(fs.bank, weights, strict=True):
             filter_energy(planes[filt.channel], filt, energy, out=buf)
             cv2.scaleAdd(buf[pad:-pad, pad:-pad], float(weight), low, dst=low)
+        # Nearest-neighbour upscaling by exactly 2**l maps output (v, u) to (v >> l, u >> l).
         factor = 1 << level
-        out += np.repeat(np.repeat(low, factor, axis=0)[:height], factor, axis=1)[:, :width]
+        up = cv2.resize(low, None, fx=factor, fy=factor, interpolation=cv2.INTER_NEAREST)
+        cv2.add(out, up[:height, :width], dst=out)
 
 
-def _window_logits(
-    out: np.ndarray,
-    planes: dict[str, np.ndarray],
-    fs: FeatureSet,
-    kernels: np.ndarray,
-    energy: Energy,
-    bias: float,
-) -> None:
-    """Writes ``bias + sum_f corr(E_f, Theta_f)`` into ``out`` (H, W), strip by strip.
+class _Workspace:
+    """Buffers and a per-filter plan for one feature set and image size, reused across calls.
 
-    Args:
-        out: Output, shape (H, W), float32.
-        planes: Channels extended by ``fs.pad`` (features.extended_planes).
-        fs: Feature set.
-        kernels: Window weights, shape (F, window, window) (window_kernels).
-        energy: Energy of the responses.
-        bias: Intercept.
+    Reusing the buffers spares the page faults of fresh allocations on every image, and the
+    plan keeps Python work out of the strip loop.
     """
-    height, width = out.shape
-    r, rk = fs.radius, fs.filter_radius
-    wide = width + 2 * r  # a strip's energies are needed over the window's reach
-    strip = int(np.clip(_STRIP_PIXELS // wide, 8, height))
-    corr = np.empty((strip + 2 * r, wide), dtype=np.float32)
-    responses = {
-        rf: np.empty((strip + 2 * r + 2 * rf, wide + 2 * rf), dtype=np.float32)
-        for rf in {f.radius for f in fs.bank}
-    }
-    for top in range(0, height, strip):
-        rows = min(strip, height - top)
-        acc = out[top : top + rows]
-        c = corr[: rows + 2 * r]
-        for i, filt in enumerate(fs.bank):
-            rf = filt.radius
-            lo = rk - rf  # planes are extended by rk + r; this filter reads only rf + r
-            src = planes[filt.channel][top + lo : top + lo + rows + 2 * (r + rf), lo : lo + wide + 2 * rf]
-            buf = responses[rf][: rows + 2 * (r + rf)]
-            filter_energy(src, filt, energy, out=buf)
-            cv2.filter2D(
-                buf[rf : rf + rows + 2 * r, rf : rf + wide],
-                cv2.CV_32F,
-                kernels[i],
-                dst=c,
-                delta=bias if i == 0 else 0.0,
+
+    def __init__(self, fs: FeatureSet, height: int, width: int):
+        self.fs, self.height, self.width = fs, height, width
+        r, rk, pad = fs.radius, fs.filter_radius, fs.pad
+        self.r = r
+        self.wide = width + 2 * r  # a strip's energies are needed over the window's reach
+        self.strip = int(np.clip(_STRIP_PIXELS // self.wide, 8, height))
+        self.corr = np.empty((self.strip + 2 * r, self.wide), dtype=np.float32)
+        radii = sorted({f.radius for f in fs.bank})
+        self.responses = {
+            rf: np.empty((self.strip + 2 * (r + rf), self.wide + 2 * rf), dtype=np.float32)
+            for rf in radii
+        }
+        n_channels = 3 if fs.uses_color else 1
+        self.ext8 = np.empty((height + 2 * pad, width + 2 * pad), dtype=np.uint8)
+        self.planes = {
+            name: np.empty((height + 2 * pad, width + 2 * pad), dtype=np.float32)
+            for name in ("Y", "Cb", "Cr")[:n_channels]
+        }
+        # Per filter: its plane, radius, first row/column read (planes are extended by
+        # rk + r; a filter of radius rf reads only rf + r of that) and its kernel(s).
+        self.plan = [
+            (self.planes[f.channel], f.radius, rk - f.radius, f.kernel, f.separable)
+            for f in fs.bank
+        ]
+
+    def extend(self, channels: np.ndarray) -> None:
+        """Fills the extended [0, 1] planes from the 8-bit channels (H, W, C)."""
+        pad = self.fs.pad
+        for index, plane in enumerate(self.planes.values()):
+            cv2.copyMakeBorder(
+                np.ascontiguousarray(channels[..., index]),
+                pad,
+                pad,
+                pad,
+                pad,
+                cv2.BORDER_REFLECT_101,
+                dst=self.ext8,
             )
-            if i == 0:
-                np.copyto(acc, c[r : r + rows, r : r + width])
-            else:
-                cv2.add(acc, c[r : r + rows, r : r + width], dst=acc)
+            to_unit(self.ext8, out=plane)
+
+    def window_logits(
+        self,
+        out: np.ndarray,
+        channels: np.ndarray,
+        kernels: np.ndarray,
+        energy: Energy,
+        bias: float,
+    ) -> None:
+        """Writes ``bias + sum_f corr(E_f, Theta_f)`` into ``out`` (H, W), strip by strip.
+
+        Args:
+            out: Output, shape (H, W), float32.
+            channels: 8-bit channels, shape (H, W, C) (features.channels8).
+            kernels: Window weights, shape (F, window, window) (window_kernels).
+            energy: Energy of the responses.
+            bias: Intercept.
+        """
+        self.extend(channels)
+        r, wide, width = self.r, self.wide, self.width
+        squared = energy is Energy.SQUARED
+        for top in range(0, self.height, self.strip):
+            rows = min(self.strip, self.height - top)
+            acc = out[top : top + rows]
+            c = self.corr[: rows + 2 * r]
+            for i, (plane, rf, lo, kernel, separable) in enumerate(self.plan):
+                span = rows + 2 * (r + rf)
+                src = plane[top + lo : top + lo + span, lo : lo + wide + 2 * rf]
+                buf = self.responses[rf][:span]
+                if separable is None:
+                    cv2.filter2D(src, cv2.CV_32F, kernel, dst=buf)
+                else:
+                    cv2.sepFilter2D(src, cv2.CV_32F, separable[1], separable[0], dst=buf)
+                if squared:
+                    np.multiply(buf, buf, out=buf)
+                else:
+                    np.abs(buf, out=buf)
+                core = buf[rf : rf + rows + 2 * r, rf : rf + wide]
+                if i == 0:
+                    cv2.filter2D(core, cv2.CV_32F, kernels[i], dst=c, delta=bias)
+                    np.copyto(acc, c[r : r + rows, r : r + width])
+                else:
+                    cv2.filter2D(core, cv2.CV_32F, kernels[i], dst=c)
+                    cv2.add(acc, c[r : r + rows, r : r + width], dst=acc)
+
+
+_local = threading.local()  # one workspace cache per thread: buffers are not shareable
+_CACHE_SIZE = 8
+
+
+def _workspace(fs: FeatureSet, height: int, width: int) -> _Workspace:
+    cache = getattr(_local, "cache", None)
+    if cache is None:
+        cache = _local.cache = {}
+    key = (fs, height, width)
+    workspace = cache.pop(key, None) or _Workspace(fs, height, width)
+    cache[key] = workspace  # most recently used last
+    while len(cache) > _CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    return workspace

@@ -137,7 +137,13 @@ def _build_bank() -> dict[str, Filter]:
     for angle, mask in zip(
         (0, 30, 60, 90, 120, 150), (_NB0, _NB30, _NB60, _NB90, _NB120, _NB150), strict=True
     ):
-        bank.append(_make(f"nb{angle}", "edge", mask * _NB_SCALE))
+        # NB0 and NB90 are rank one: run them as two 1-D passes (about twice as fast).
+        sep = None
+        if angle == 0:
+            sep = (np.full(5, _NB_SCALE), mask[0])
+        elif angle == 90:
+            sep = (mask[:, 0] * _NB_SCALE, np.ones(5))
+        bank.append(_make(f"nb{angle}", "edge", mask * _NB_SCALE, sep=sep))
     for a, va in _LAWS_1D.items():
         for b, vb in _LAWS_1D.items():
             kernel = np.outer(va, vb) * _LAWS_SCALE

@@ -60,6 +60,6 @@ def ycbcr8(image: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_RGB2YCrCb)[..., [0, 2, 1]]
 
 
-def to_unit(channels: np.ndarray) -> np.ndarray:
-    """8-bit channel values as float32 in [0, 1] (one pass)."""
-    return np.multiply(channels, _INV_255, dtype=np.float32)
+def to_unit(channels: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """8-bit channel values as float32 in [0, 1] (one pass; into ``out`` if given)."""
+    return np.multiply(channels, _INV_255, dtype=np.float32, out=out)

@@ -59,7 +59,9 @@ class StereoRig:
             return self.T_world_right
         raise ValueError(f"camera must be 'left' or 'right', not {camera!r}")
 
-    def project(self, points_world: np.ndarray, camera: str = "left") -> tuple[np.ndarray, np.ndarray]:
+    def project(
+        self, points_world: np.ndarray, camera: str = "left"
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Projects world points into an eye.
 
         Args:

@@ -45,18 +45,19 @@ OPEN = 0.0
 SPREAD_POWER = 0.0  # [rad]
 
 
-def hand_ctrl(close: float, spread: float = SPREAD_POWER) -> np.ndarray:
+def hand_ctrl(close: float | np.ndarray, spread: float = SPREAD_POWER) -> np.ndarray:
     """Controls for the hand's four actuators.
 
     Args:
-        close: 0 (open) .. 1 (fully closed), the same for all three fingers.
+        close: 0 (open) .. 1 (fully closed): one value for all three fingers, or (3,)
+            for F1, F2, F3.
         spread: F1/F2 spread angle [rad], 0 .. pi.
 
     Returns:
         (4,) ctrl values in the order of :data:`HAND_ACTUATORS`.
     """
-    c = float(np.clip(close, 0.0, 1.0)) * CLOSED
-    return np.array([float(np.clip(spread, 0.0, np.pi)), c, c, c])
+    c = np.broadcast_to(np.clip(np.asarray(close, dtype=float), 0.0, 1.0), (3,)) * CLOSED
+    return np.array([float(np.clip(spread, 0.0, np.pi)), *c])
 
 
 def body_contacts(

@@ -8,9 +8,10 @@ shadow-casting light costs about 80 ms a 640x480 frame on the CPU renderer vs ab
 
 from __future__ import annotations
 
-import grasp_sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 import mujoco
 import numpy as np
+
+import grasp_sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 
 BACKGROUND_ID = -1  # segmentation id of pixels that show no geom
 _GEOM = int(mujoco.mjtObj.mjOBJ_GEOM)  # a plain int: comparing arrays with the enum is slow

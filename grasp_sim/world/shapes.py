@@ -50,9 +50,7 @@ def shell_profile(outer: Sequence[tuple[float, float]], wall: float, bottom: flo
 
 def box(extents: Sequence[float], center: Sequence[float] = (0, 0, 0)) -> trimesh.Trimesh:
     """Axis-aligned box with the given full extents [m] centred at ``center``."""
-    return trimesh.creation.box(
-        extents=np.asarray(extents, float), transform=_translation(center)
-    )
+    return trimesh.creation.box(extents=np.asarray(extents, float), transform=_translation(center))
 
 
 def cylinder(radius: float, z0: float, z1: float, sections: int = SECTIONS) -> trimesh.Trimesh:
@@ -64,12 +62,12 @@ def cylinder(radius: float, z0: float, z1: float, sections: int = SECTIONS) -> t
 
 def rod(p0: Sequence[float], p1: Sequence[float], radius: float, sections: int = 12):
     """Cylinder between two points [m] (handle segments, pencil, hammer)."""
-    return trimesh.creation.cylinder(
-        radius=radius, segment=[list(p0), list(p1)], sections=sections
-    )
+    return trimesh.creation.cylinder(radius=radius, segment=[list(p0), list(p1)], sections=sections)
 
 
-def extrude(outline: Sequence[tuple[float, float]], z0: float, z1: float, holes=()) -> trimesh.Trimesh:
+def extrude(
+    outline: Sequence[tuple[float, float]], z0: float, z1: float, holes=()
+) -> trimesh.Trimesh:
     """Prism of a 2-D outline (x, y) [m] from z0 to z1, optionally with holes."""
     poly = Polygon(outline, holes=[list(h) for h in holes])
     mesh = trimesh.creation.extrude_polygon(poly, height=z1 - z0)
@@ -133,7 +131,9 @@ def hull(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return mesh.convex_hull
 
 
-def band(mesh: trimesh.Trimesh, z0: float, z1: float) -> tuple[trimesh.Trimesh | None, trimesh.Trimesh | None]:
+def band(
+    mesh: trimesh.Trimesh, z0: float, z1: float
+) -> tuple[trimesh.Trimesh | None, trimesh.Trimesh | None]:
     """Splits a surface mesh into the part inside the height band [z0, z1] and the rest.
 
     The cut follows the planes exactly, so a grasp-region mask made from the two parts has
@@ -149,7 +149,9 @@ def band(mesh: trimesh.Trimesh, z0: float, z1: float) -> tuple[trimesh.Trimesh |
         inside = trimesh.intersections.slice_mesh_plane(inside, [0, 0, 1], [0, 0, z0])
     if z1 < hi:
         inside = trimesh.intersections.slice_mesh_plane(inside, [0, 0, -1], [0, 0, z1])
-    below = trimesh.intersections.slice_mesh_plane(mesh, [0, 0, -1], [0, 0, z0]) if z0 > lo else None
+    below = (
+        trimesh.intersections.slice_mesh_plane(mesh, [0, 0, -1], [0, 0, z0]) if z0 > lo else None
+    )
     above = trimesh.intersections.slice_mesh_plane(mesh, [0, 0, 1], [0, 0, z1]) if z1 < hi else None
     rest = [m for m in (below, above) if m is not None and len(m.faces)]
     outside = trimesh.util.concatenate(rest) if rest else None

@@ -1,0 +1,133 @@
+"""``grasp-sim episode`` (one grasp trial) and ``grasp-sim bench episode``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+
+def register(commands, bench) -> None:
+    """Adds ``episode`` and ``bench episode``."""
+    p = commands.add_parser(
+        "episode",
+        help="one grasp trial: render, classify, triangulate, IK, approach and close",
+        description="Runs one grasp episode and prints its record. A failed grasp is a "
+        "result (exit 0), recorded with its reason.",
+    )
+    p.add_argument("--object", required=True, help="built-in object name or mesh path (OBJ/STL)")
+    p.add_argument(
+        "--features", required=True, help="feature set (saxena, full, hyp1, hyp2, hyp12), "
+        "oracle or random"
+    )
+    p.add_argument("--seed", type=int, default=0, help="episode seed (pose, lighting, colours)")
+    p.add_argument("--json", action="store_true", help="print the record as one JSON object")
+    p.add_argument("--video", type=Path, help="write an mp4 (or .gif) from the overview camera "
+                   "and a still of the left image with the map and the chosen point")
+    p.add_argument("--grasp-region", help="how a mesh's grasp region is marked (top, all, z0:z1)")
+    p.add_argument("--threshold", type=float, help="good-point probability (default 0.98)")
+    p.set_defaults(func=_run_episode)
+
+    b = bench.add_parser("episode", help="wall time of one episode per stage")
+    b.add_argument("--object", default="box")
+    b.add_argument("--features", default="hyp12")
+    b.add_argument("--repeats", type=int, default=5, help="episodes (seeds 0..N-1)")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=_run_bench)
+
+
+def _settings(args):
+    import dataclasses
+
+    from grasp_sim.episode import EpisodeSettings
+
+    s = EpisodeSettings(grasp_region=getattr(args, "grasp_region", None))
+    if getattr(args, "threshold", None) is not None:
+        if not 0.0 <= args.threshold <= 1.0:
+            from grasp_sim.exceptions import ConfigError
+
+            raise ConfigError(f"--threshold must be in [0, 1], got {args.threshold}")
+        s = dataclasses.replace(s, threshold=args.threshold)
+    return s
+
+
+def _run_episode(args: argparse.Namespace) -> int:
+    from grasp_sim import media
+    from grasp_sim.episode import EpisodeArtifacts, check_source, run_episode
+
+    check_source(args.features)
+    artifacts = EpisodeArtifacts() if args.video else None
+    rec = run_episode(
+        args.object,
+        args.features,
+        args.seed,
+        _settings(args),
+        artifacts=artifacts,
+        video_every=20 if args.video else 0,
+    )
+    d = rec.to_dict()
+    if args.video:
+        still = args.video.with_name(args.video.stem + "_still.png")
+        if artifacts.left is not None:
+            media.write_png(
+                still, media.overlay_map(artifacts.left, artifacts.prob, artifacts.good,
+                                         artifacts.pixel)
+            )
+            d["still"] = str(still)
+        if artifacts.frames:
+            media.write_video(args.video, artifacts.frames, fps=25.0)
+            d["video"] = str(args.video)
+    if args.json:
+        print(json.dumps(d))
+        return 0
+    outcome = "success" if d["success"] else f"failure: {d['failure']}"
+    print(f"{d['object']} / {d['features']} / seed {d['seed']}: {outcome}")
+    for key in ("grasp_pixel", "grasp_point_world", "grasp_point_error_m", "lift_m"):
+        value = d[key]
+        if isinstance(value, float):
+            value = f"{value:.4f}"
+        elif isinstance(value, list):
+            value = "[" + ", ".join(f"{x:.4f}" if isinstance(x, float) else str(x)
+                                    for x in value) + "]"
+        print(f"  {key}: {value}")
+    print("  timings: " + ", ".join(f"{k} {v:.3f}" for k, v in d["timings"].items()))
+    for key in ("still", "video"):
+        if key in d:
+            print(f"  {key}: {d[key]}")
+    return 0
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import cv2
+    from tqdm import tqdm
+
+    from grasp_sim.episode import TIMING_KEYS, check_source, run_episode
+
+    cv2.setNumThreads(1)
+    check_source(args.features)
+    records = []
+    # The first episode pays one-off costs (model load, GL context): warm up once.
+    run_episode(args.object, args.features, 10_000)
+    for seed in tqdm(range(args.repeats), desc="episodes", file=sys.stderr):
+        records.append(run_episode(args.object, args.features, seed).to_dict())
+    medians = {k: statistics.median(r["timings"][k] for r in records) for k in TIMING_KEYS}
+    out = {
+        "object": args.object,
+        "features": args.features,
+        "repeats": args.repeats,
+        "threads": 1,
+        "median_s": medians,
+        "successes": sum(r["success"] for r in records),
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"episode {args.object}/{args.features}, {args.repeats} runs, medians [s]:")
+        for k, v in medians.items():
+            print(f"  {k:10s} {v:.3f}")
+    return 0

@@ -1,0 +1,192 @@
+"""``grasp-sim features``, ``grasp-sim classify`` and ``grasp-sim bench classify``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+DEFAULT_FEATURES = "hyp12"  # the paper's recommended set (both hypotheses, 54 features)
+
+
+def register(commands, bench) -> None:
+    """Adds the vision commands and their benchmark."""
+    p = commands.add_parser("features", help="list the feature sets, dimensions and filters")
+    p.add_argument("--json", action="store_true", help="print a JSON list")
+    p.set_defaults(func=_run_features)
+
+    p = commands.add_parser("classify", help="grasp-point probability map of one image")
+    p.add_argument("image", metavar="IMAGE", help="PNG/JPEG (8-bit RGB) or .npy (H, W, 3) array")
+    p.add_argument(
+        "--features", default=DEFAULT_FEATURES, help=f"feature set (default {DEFAULT_FEATURES})"
+    )
+    p.add_argument("--model", help="model file (default: models/<features>.npz)")
+    p.add_argument("--top", type=int, default=10, metavar="K", help="pixels to list (default 10)")
+    p.add_argument("--heatmap", metavar="PNG", help="write the map over the image to this PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run_classify)
+
+    p = bench.add_parser("classify", help="dense vs materialized classification speed, 640x480")
+    p.add_argument("--features", default="all", help="comma-separated feature sets or 'all'")
+    p.add_argument("--repeats", type=int, default=15, help="dense runs per set (median)")
+    p.add_argument("--materialized-repeats", type=int, default=3, help="materialized runs per set")
+    p.add_argument(
+        "--fit-pixels",
+        type=int,
+        default=None,
+        help="synthetic training pixels timed per set (default 100000; the target is 1000000)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run_bench_classify)
+
+
+def _run_features(args: argparse.Namespace) -> int:
+    from grasp_sim.vision import FEATURE_SETS, FILTERS
+
+    rows = [
+        {"name": fs.name, "dim": fs.dim, "filters": list(fs.filters), "window": fs.window}
+        for fs in FEATURE_SETS.values()
+    ]
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    for fs in FEATURE_SETS.values():
+        scales = f", plus {len(fs.scales)} scales" if fs.scales else ""
+        window = f"{fs.window}x{fs.window}"
+        print(f"{fs.name:7s} dim {fs.dim:3d}  window {window}{scales}  {fs.description}")
+        groups: dict[str, list[str]] = {}
+        for name in fs.filters:
+            groups.setdefault(FILTERS[name].group, []).append(name)
+        for group, names in groups.items():
+            print(f"        {group:9s} {' '.join(names)}")
+    return 0
+
+
+def read_image(path: str | Path):
+    """Reads an RGB image from a PNG/JPEG (OpenCV) or a .npy array; InputFileError if not."""
+    import cv2
+    import numpy as np
+
+    from grasp_sim.exceptions import InputFileError
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(f"no such image file: {path}")
+    if path.suffix.lower() == ".npy":
+        try:
+            return np.load(path, allow_pickle=False)
+        except (OSError, ValueError, EOFError) as exc:
+            raise InputFileError(f"{path} is not a readable .npy array ({exc})") from None
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise InputFileError(f"{path} is not an image OpenCV can read")
+    if image.ndim == 3 and image.shape[2] == 3:
+        image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    return image
+
+
+def _run_classify(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from grasp_sim.exceptions import GraspSimError
+    from grasp_sim.vision import get_feature_set, load_model, top_k
+    from grasp_sim.vision.features import prepare_image
+
+    fs = get_feature_set(args.features)
+    if args.top < 0:
+        raise GraspSimError(f"--top must be >= 0, got {args.top}")
+    image = prepare_image(read_image(args.image), fs)
+    model = load_model(args.model or fs.name, expect=fs.name)
+    prob = model.probability_map(image)
+    top = top_k(prob, args.top)
+    if args.heatmap:
+        _write_heatmap(args.heatmap, image, prob)
+    if args.json:
+        out = {
+            "features": fs.name,
+            "shape": list(prob.shape),
+            "top": [{"u": u, "v": v, "p": round(p, 6)} for u, v, p in top],
+        }
+        print(json.dumps(out))
+        return 0
+    height, width = prob.shape
+    print(f"{args.image}: {width}x{height}, features {fs.name} (dim {fs.dim}), ", end="")
+    print(f"max p {np.max(prob):.4f}")
+    print(f"{'rank':>4s} {'u':>5s} {'v':>5s}  p")
+    for rank, (u, v, p) in enumerate(top, start=1):
+        print(f"{rank:4d} {u:5d} {v:5d}  {p:.4f}")
+    if args.heatmap:
+        print(f"heatmap: {args.heatmap}")
+    return 0
+
+
+def _write_heatmap(path: str, image, prob) -> None:
+    import cv2
+    import numpy as np
+
+    from grasp_sim.exceptions import OutputDirError
+
+    colours = cv2.applyColorMap(np.rint(prob * 255).astype(np.uint8), cv2.COLORMAP_JET)
+    overlay = cv2.addWeighted(cv2.cvtColor(image, cv2.COLOR_RGB2BGR), 0.5, colours, 0.5, 0.0)
+    target = Path(path)
+    if target.suffix.lower() != ".png":
+        raise OutputDirError(f"--heatmap must name a .png file, got {target}")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        ok = cv2.imwrite(str(target), overlay)
+    except (OSError, cv2.error) as exc:
+        raise OutputDirError(f"cannot write heatmap {target} ({exc})") from None
+    if not ok:
+        raise OutputDirError(f"cannot write heatmap {target}")
+
+
+def _run_bench_classify(args: argparse.Namespace) -> int:
+    from grasp_sim.exceptions import GraspSimError
+    from grasp_sim.vision import FEATURE_SETS, get_feature_set
+    from grasp_sim.vision.bench import (
+        BENCH_SIZE,
+        DEFAULT_FIT_PIXELS,
+        bench_classify,
+        timings_to_dict,
+    )
+
+    if args.features == "all":
+        names = list(FEATURE_SETS)
+    else:
+        names = [get_feature_set(n.strip()).name for n in args.features.split(",") if n.strip()]
+    if args.repeats < 1 or args.materialized_repeats < 1:
+        raise GraspSimError("--repeats and --materialized-repeats must be >= 1")
+    fit_pixels = DEFAULT_FIT_PIXELS if args.fit_pixels is None else args.fit_pixels
+    if fit_pixels < 0:
+        raise GraspSimError(f"--fit-pixels must be >= 0, got {fit_pixels}")
+    timings = bench_classify(
+        names,
+        repeats=args.repeats,
+        materialized_repeats=args.materialized_repeats,
+        fit_pixels=fit_pixels,
+    )
+    report = {
+        "image": list(BENCH_SIZE),
+        "threads": 1,
+        "fit_pixels": fit_pixels,
+        "repeats": args.repeats,
+        "materialized_repeats": args.materialized_repeats,
+        "results": timings_to_dict(timings),
+    }
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    width, height = BENCH_SIZE
+    print(
+        f"classification of one {width}x{height} image, 1 thread, medians "
+        f"({args.repeats} dense / {args.materialized_repeats} materialized runs); "
+        f"fit on {fit_pixels} synthetic pixels"
+    )
+    header = ("features", "dim", "dense ms", "materialized ms", "speedup", "fit s")
+    print("{:8s} {:>4s} {:>9s} {:>16s} {:>8s} {:>7s}".format(*header))
+    for t in timings:
+        print(
+            f"{t.features:8s} {t.dim:4d} {t.dense_ms:9.2f} {t.materialized_ms:16.1f} "
+            f"{t.speedup:7.1f}x {'-' if t.fit_s is None else f'{t.fit_s:.2f}':>7s}"
+        )
+    return 0

@@ -1,0 +1,101 @@
+"""Pictures and videos of what an episode saw (pure arrays in, files out).
+
+Kept apart from the vision core and the world: both hand plain arrays here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from grasp_sim.exceptions import OutputDirError
+
+
+def overlay_map(
+    image: np.ndarray,
+    prob: np.ndarray | None = None,
+    good: np.ndarray | None = None,
+    pixel: tuple[int, int] | None = None,
+    *,
+    alpha: float = 0.55,
+) -> np.ndarray:
+    """The image with a probability heat map, good points in black and the pick marked.
+
+    Like the paper's Figure 3: black pixels are the good grasping points, the cross is the
+    chosen (upper-rightmost) point.
+
+    Args:
+        image: RGB uint8 (H, W, 3).
+        prob: Probability map (H, W) in [0, 1], drawn with the ``jet`` colour map.
+        good: Bool (H, W) good points, drawn black.
+        pixel: (u, v) of the chosen point, drawn as a white-and-red cross.
+        alpha: Opacity of the heat map.
+
+    Returns:
+        RGB uint8 (H, W, 3).
+    """
+    import cv2
+    import matplotlib
+
+    out = image.astype(np.float32)
+    if prob is not None:
+        heat = matplotlib.colormaps["jet"](np.clip(prob, 0.0, 1.0))[..., :3] * 255.0
+        out = (1.0 - alpha) * out + alpha * heat
+    out = out.clip(0, 255).astype(np.uint8)
+    if good is not None:
+        out[np.asarray(good, bool)] = 0
+    if pixel is not None:
+        u, v = int(pixel[0]), int(pixel[1])
+        cv2.drawMarker(out, (u, v), (255, 255, 255), cv2.MARKER_CROSS, 25, 5)
+        cv2.drawMarker(out, (u, v), (255, 0, 0), cv2.MARKER_CROSS, 25, 2)
+    return out
+
+
+def write_png(path: str | Path, rgb: np.ndarray) -> Path:
+    """Writes an RGB uint8 image as PNG (atomically: a temp file, then a rename)."""
+    import cv2
+
+    path = Path(path)
+    _ensure_parent(path)
+    tmp = path.with_name(path.name + ".tmp.png")
+    if not cv2.imwrite(str(tmp), cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR)):
+        raise OutputDirError(f"cannot write {path}")
+    tmp.replace(path)
+    return path
+
+
+def write_video(path: str | Path, frames: Sequence[np.ndarray], fps: float = 25.0) -> Path:
+    """Writes RGB frames as an mp4 (OpenCV, mp4v) or, for a ``.gif`` path, a GIF (Pillow)."""
+    path = Path(path)
+    _ensure_parent(path)
+    if not frames:
+        raise ValueError("no frames to write")
+    if path.suffix.lower() == ".gif":
+        from PIL import Image
+
+        images = [Image.fromarray(f) for f in frames]
+        images[0].save(
+            path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0
+        )
+        return path
+    import cv2
+
+    h, w = frames[0].shape[:2]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+    if not writer.isOpened():
+        raise OutputDirError(f"cannot write video {path}")
+    try:
+        for f in frames:
+            writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+    finally:
+        writer.release()
+    return path
+
+
+def _ensure_parent(path: Path) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputDirError(f"cannot create folder {path.parent}: {exc.strerror}") from None

@@ -1,0 +1,75 @@
+"""The command-line contract of DESIGN.md: every command exists; user mistakes exit 2 on one line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from grasp_sim.cli import build_parser, main
+
+CONTRACT_COMMANDS = (
+    "features",
+    "objects",
+    "scene",
+    "dataset",
+    "train",
+    "classify",
+    "episode",
+    "experiment",
+    "report",
+    "reproduce",
+)
+CONTRACT_BENCHES = ("classify",)
+
+
+def _subcommands(parser) -> dict:
+    action = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    return action.choices
+
+
+def test_every_contract_command_is_registered():
+    """All commands named in DESIGN.md are sub-commands of grasp-sim."""
+    commands = _subcommands(build_parser())
+    for name in CONTRACT_COMMANDS:
+        assert name in commands, name
+    benches = _subcommands(commands["bench"])
+    for name in CONTRACT_BENCHES:
+        assert name in benches, name
+
+
+def test_unknown_command_is_one_line_exit_2():
+    """An unknown command prints one line on stderr and exits 2."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "grasp_sim", "graspp"], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["episode", "--object", "mugg", "--features", "oracle"], "mugg"),
+        (["episode", "--object", "mug", "--features", "hyp3"], "hyp3"),
+        (["episode", "--object", "/nonexistent/x.obj", "--features", "oracle"], "x.obj"),
+    ],
+)
+def test_episode_user_errors_exit_2(argv, needle, capsys):
+    """Unknown objects, feature sets and missing meshes are one clear line, exit 2."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+
+
+def test_episode_json_record(capsys):
+    """`grasp-sim episode --json` prints one record object with the contract keys."""
+    assert main(["episode", "--object", "box", "--features", "oracle", "--seed", "0", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    for key in ("object", "features", "seed", "success", "failure", "grasp_pixel",
+                "grasp_point_world", "grasp_point_error_m", "lift_m", "timings"):
+        assert key in rec
+    assert rec["object"] == "box" and rec["features"] == "oracle"

@@ -1,0 +1,88 @@
+"""The grasp executor: lifts simple objects, and names its failures."""
+
+from __future__ import annotations
+
+import grasp_sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+
+# isort: split
+import numpy as np
+import pytest
+from _robot_scene import OBJECT_BODY, SimpleObject, build_scene, place_object
+
+from grasp_sim.control.grasp import FAILURES, execute_grasp
+from grasp_sim.world import layout
+
+MIN_LIFT_M = 0.09  # the hand rises 0.12 m; the held object follows within a few cm
+SUCCESS_HEIGHT_M = 0.05
+OBJECTS = {
+    "cylinder_6cm": SimpleObject("cylinder", (0.03, 0.06), 0.3),
+    "cylinder_8cm_half_kilo": SimpleObject("cylinder", (0.04, 0.07), 0.5),
+    "box_6cm_yawed": SimpleObject("box", (0.03, 0.03, 0.06), 0.2, yaw=0.5),
+    "cylinder_off_centre": SimpleObject("cylinder", (0.03, 0.06), 0.3, xy=(0.62, 0.01)),
+}
+
+
+def _true_grasp_point(obj: SimpleObject) -> np.ndarray:
+    """The point on the object's right-hand (-y) surface at two thirds of its height."""
+    if obj.kind == "cylinder":
+        reach = obj.size[0]
+    else:  # the box's lowest y over its four corners
+        c, s = np.cos(obj.yaw), np.sin(obj.yaw)
+        reach = abs(s) * obj.size[0] + abs(c) * obj.size[1]
+    x, y = obj.xy
+    return np.array([x, y - reach, layout.TABLE_TOP_Z + 2 * obj.size[-1] * 2 / 3])
+
+
+def _grasp(obj: SimpleObject, target: np.ndarray, seed: int = 0):
+    model, data = build_scene(obj)
+    result = execute_grasp(
+        model, data, target, object_body=OBJECT_BODY, rng=np.random.default_rng(seed)
+    )
+    return result, data
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_lifts_simple_object_from_its_true_grasp_point(name):
+    """With the true grasp point the hand lifts the object and holds it for 2 s."""
+    obj = OBJECTS[name]
+    r, _ = _grasp(obj, _true_grasp_point(obj))
+    assert r.failure is None and r.success
+    assert r.touching
+    assert r.lift_m >= MIN_LIFT_M
+    assert r.ik_pos_err_m <= 1e-3
+
+
+def test_out_of_reach_target_is_ik_unreachable_and_not_simulated():
+    """A point 1.5 m beyond the table gives ik_unreachable before any step is taken."""
+    r, data = _grasp(OBJECTS["cylinder_6cm"], np.array([2.0, 0.6, 0.8]))
+    assert r.failure == "ik_unreachable" and not r.success
+    assert r.sim_time_s == 0.0 and data.time == 0.0
+
+
+def test_grasp_beside_the_object_is_missed():
+    """Closing on air 15 cm to the object's side ends as missed, not touching it."""
+    obj = OBJECTS["cylinder_6cm"]
+    target = _true_grasp_point(obj) + [0.0, -0.15, 0.0]
+    r, _ = _grasp(obj, target)
+    assert r.failure == "missed"
+    assert not r.touching and abs(r.lift_m) < 0.01
+
+
+def test_same_seed_gives_the_same_result():
+    """Two runs on fresh scenes with one seed give the same outcome and lift."""
+    obj = OBJECTS["box_6cm_yawed"]
+    a, _ = _grasp(obj, _true_grasp_point(obj), seed=3)
+    b, _ = _grasp(obj, _true_grasp_point(obj), seed=3)
+    assert (a.success, a.failure, a.lift_m) == (b.success, b.failure, b.lift_m)
+
+
+def test_object_started_deep_in_the_table_is_sim_unstable():
+    """An object placed 3 cm into the table shoots out: the run stops as sim_unstable."""
+    obj = OBJECTS["cylinder_6cm"]
+    model, data = build_scene(obj)
+    place_object(model, data, [*obj.xy, layout.TABLE_TOP_Z - 0.03])
+    r = execute_grasp(
+        model, data, _true_grasp_point(obj), object_body=OBJECT_BODY, rng=np.random.default_rng(0)
+    )
+    assert r.failure == "sim_unstable" and r.failure in FAILURES
+    assert not r.success

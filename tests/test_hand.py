@@ -1,0 +1,72 @@
+"""The BarrettHand: holds a cylinder against gravity, closes on nothing without harm."""
+
+from __future__ import annotations
+
+import grasp_sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+
+# isort: split
+import mujoco
+import numpy as np
+import pytest
+from _robot_scene import OBJECT_BODY, SimpleObject, build_scene, hold_pose, place_object
+
+from grasp_sim.planning.approach import GRIPS, ApproachSettings, grasp_poses
+from grasp_sim.planning.ik import solve_ik
+from grasp_sim.world import hand
+from grasp_sim.world.robot import RobotHandles
+
+HOLD_MASS_KG = 0.5  # issue 3: the pads hold a 0.5 kg object
+HOLD_S = 2.0
+HOLD_DRIFT_TOL_M = 0.01  # the held cylinder moves less than this in 2 s
+CLOSE_S = 0.6
+CLOSED_PROXIMAL_MIN_DEG = 130.0  # closing on nothing reaches (nearly) the 140 deg stop
+JOINT_RANGE_SLACK_RAD = 0.02  # soft joint limits may be overrun this much
+REST_SPEED_TOL = 0.05  # [rad/s] fingers at rest after closing
+CYLINDER = SimpleObject(kind="cylinder", size=(0.03, 0.06), mass=HOLD_MASS_KG)
+AIR_POINT = np.array([0.55, -0.08, 0.95])  # [m] a grasp point in free space above the table
+
+
+def _step(model, data, seconds):
+    mujoco.mj_step(model, data, nstep=int(round(seconds / model.opt.timestep)))
+
+
+@pytest.mark.parametrize("grip", GRIPS)
+def test_hand_holds_half_a_kilo_cylinder_against_gravity(grip):
+    """A 0.5 kg cylinder closed on in free space stays put for 2 s once gravity acts."""
+    model, data = build_scene(CYLINDER)
+    h = RobotHandles.from_model(model)
+    poses = grasp_poses(AIR_POINT, ApproachSettings(grip=grip, drop_m=0.0))
+    ik = solve_ik(poses.grasp)
+    assert ik.converged
+    hold_pose(model, data, ik.q)
+    # The cylinder's near surface at the grasp point, its axis vertical.
+    place_object(model, data, AIR_POINT + [0.0, CYLINDER.size[0], 0.0])
+    gravity = model.opt.gravity.copy()
+    model.opt.gravity[:] = 0.0
+    data.ctrl[h.hand_act] = hand.hand_ctrl(poses.preshape, poses.spread)
+    _step(model, data, 0.2)
+    data.ctrl[h.hand_act] = hand.hand_ctrl(1.0, poses.spread)
+    _step(model, data, CLOSE_S)
+    start = data.body(OBJECT_BODY).xpos.copy()
+    model.opt.gravity[:] = gravity
+    _step(model, data, HOLD_S)
+    drift = np.linalg.norm(data.body(OBJECT_BODY).xpos - start)
+    assert data.warning.number.sum() == 0
+    assert drift < HOLD_DRIFT_TOL_M
+    assert hand.body_contacts(model, data, h.hand_bodies, model.body(OBJECT_BODY).id) > 0
+
+
+def test_hand_closes_on_nothing_without_exploding():
+    """Closing fully on air ends at rest, inside the joint ranges, with no warning."""
+    model, data = build_scene(None)
+    h = RobotHandles.from_model(model)
+    data.ctrl[h.hand_act] = hand.hand_ctrl(1.0)
+    _step(model, data, 1.0)
+    q = data.qpos[h.hand_qpos]
+    lo, hi = model.jnt_range[[model.joint(f"wam/{j}").id for j in hand.HAND_JOINTS]].T
+    assert data.warning.number.sum() == 0
+    assert np.all(np.isfinite(data.qpos))
+    assert np.all(q >= lo - JOINT_RANGE_SLACK_RAD) and np.all(q <= hi + JOINT_RANGE_SLACK_RAD)
+    proximal = [i for i, j in enumerate(hand.HAND_JOINTS) if j.endswith("_prox")]
+    assert np.all(np.degrees(q[proximal]) > CLOSED_PROXIMAL_MIN_DEG)
+    assert np.max(np.abs(data.qvel[h.hand_dof])) < REST_SPEED_TOL

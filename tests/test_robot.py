@@ -1,0 +1,114 @@
+"""The WAM model: MuJoCo and Pinocchio agree, the scene steps cleanly, the servos track."""
+
+from __future__ import annotations
+
+import grasp_sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+
+# isort: split
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+from _robot_scene import SimpleObject, build_scene
+
+from grasp_sim.control.grasp import min_jerk
+from grasp_sim.world import layout
+from grasp_sim.world.cameras import make_rig
+from grasp_sim.world.robot import (
+    HOME_QPOS,
+    JOINT_LIMITS,
+    PREFIX,
+    TOOL_FRAME,
+    RobotHandles,
+    build_robot,
+    load_pinocchio,
+)
+
+FK_POS_TOL_M = 1e-6
+FK_ROT_TOL_RAD = 1e-6
+N_FK_CONFIGS = 100
+TRACK_TOL_RAD = np.deg2rad(1.0)
+STEP_SECONDS = 1.0
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return build_scene(SimpleObject())
+
+
+def test_build_robot_is_named_wam_and_attaches_with_prefix(scene):
+    """build_robot() is the "wam" model; attached, its joints and tool site carry "wam/"."""
+    assert build_robot().model == "wam"
+    model, _ = scene
+    h = RobotHandles.from_model(model)
+    assert model.joint(int(model.dof_jntid[h.dof[0]])).name == PREFIX + "j1"
+    assert model.site(h.tool_site).name == PREFIX + "tool"
+    assert len(h.arm_act) == 7 and len(h.hand_act) == 4
+
+
+def test_tool_fk_mujoco_matches_pinocchio(scene):
+    """The tool frame agrees between MuJoCo and Pinocchio over random joint vectors."""
+    model, data = scene
+    data = mujoco.MjData(model)
+    h = RobotHandles.from_model(model)
+    pmodel, pdata = load_pinocchio()
+    fid = pmodel.getFrameId(TOOL_FRAME)
+    rng = np.random.default_rng(0)
+    for _ in range(N_FK_CONFIGS):
+        q = rng.uniform(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1])
+        data.qpos[h.qpos] = q
+        mujoco.mj_kinematics(model, data)
+        pin.framesForwardKinematics(pmodel, pdata, q)
+        T = pdata.oMf[fid]
+        R_mj = data.site_xmat[h.tool_site].reshape(3, 3)
+        assert np.linalg.norm(T.translation - data.site_xpos[h.tool_site]) < FK_POS_TOL_M
+        assert np.linalg.norm(pin.log3(T.rotation.T @ R_mj)) < FK_ROT_TOL_RAD
+
+
+def test_scene_steps_without_warning():
+    """The robot scene with an object steps one second at home with no MuJoCo warning."""
+    model, data = build_scene(SimpleObject())
+    mujoco.mj_step(model, data, nstep=int(STEP_SECONDS / model.opt.timestep))
+    assert data.warning.number.sum() == 0
+    assert np.all(np.isfinite(data.qpos))
+
+
+def test_servos_track_a_joint_trajectory_within_1_deg_at_rest():
+    """After a 1 s minimum-jerk move and 0.5 s of rest every arm joint is within 1 deg."""
+    model, data = build_scene(None)
+    h = RobotHandles.from_model(model)
+    goal = np.array([-0.3, 1.4, 0.6, 1.9, -1.4, -0.8, 1.0])
+    n = int(1.0 / model.opt.timestep)
+    for i in range(n):
+        data.ctrl[h.arm_act] = min_jerk(HOME_QPOS, goal, (i + 1) / n)
+        mujoco.mj_step(model, data)
+    mujoco.mj_step(model, data, nstep=int(0.5 / model.opt.timestep))
+    assert np.max(np.abs(data.qpos[h.qpos] - goal)) < TRACK_TOL_RAD
+
+
+def test_home_pose_keeps_the_arm_out_of_the_stereo_view(scene):
+    """At home no point of the arm's or hand's geoms projects into either stereo image."""
+    model, _ = scene
+    data = mujoco.MjData(model)
+    h = RobotHandles.from_model(model)
+    data.qpos[h.qpos] = HOME_QPOS
+    mujoco.mj_kinematics(model, data)
+    rig = make_rig()
+    robot_bodies = [b for b in range(model.nbody) if model.body(b).name.startswith(PREFIX)]
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    pts = []
+    for g in np.flatnonzero(np.isin(model.geom_bodyid, robot_bodies)):
+        c, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+        local = c + corners * half
+        pts.append(local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g])
+    pts = np.vstack(pts)
+    for eye in ("left", "right"):
+        uv, depth = rig.project(pts, eye)
+        inside = (
+            (depth > 0)
+            & (uv[:, 0] >= 0)
+            & (uv[:, 0] < layout.IMAGE_WIDTH)
+            & (uv[:, 1] >= 0)
+            & (uv[:, 1] < layout.IMAGE_HEIGHT)
+        )
+        assert not inside.any(), f"{inside.sum()} arm points in the {eye} image"

@@ -1,0 +1,86 @@
+"""Training on tiny rendered datasets: the split, the metadata, better-than-chance scores."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from grasp_sim import dataset as gd
+from grasp_sim.cli import main as cli_main
+from grasp_sim.training import TrainSettings, evaluate, split_images, train_feature_set
+from grasp_sim.vision import GraspClassifier
+
+SIZE = (320, 240)  # [px] small, but objects still span tens of pixels
+CLASSES = ("mug", "cereal_bowl", "stapler")
+SETTINGS = TrainSettings(fraction=0.5, pixels_per_image=300, eval_pixels_per_image=300)
+MIN_HELDOUT_AUC = 0.7  # chance is 0.5; these seeds reach 0.77-0.84
+
+
+def _tiny(root: Path, seed: int, per_class: int) -> gd.Dataset:
+    return gd.generate(
+        root, per_class=per_class, seed=seed, classes=CLASSES, width=SIZE[0], height=SIZE[1]
+    )
+
+
+@pytest.fixture(scope="module")
+def train_set(tmp_path_factory) -> gd.Dataset:
+    return _tiny(tmp_path_factory.mktemp("train") / "ds", seed=21, per_class=4)
+
+
+@pytest.fixture(scope="module")
+def test_set(tmp_path_factory) -> gd.Dataset:
+    return _tiny(tmp_path_factory.mktemp("test") / "ds", seed=22, per_class=2)
+
+
+def test_split_is_per_class_disjoint_and_seeded(train_set: gd.Dataset) -> None:
+    """The split takes the fraction of every class, never an image twice, same seed same split."""
+    train, held = split_images(train_set, 0.5, np.random.default_rng(3))
+    again, _ = split_images(train_set, 0.5, np.random.default_rng(3))
+    assert np.array_equal(train, again)
+    assert not set(train) & set(held) and len(train) + len(held) == len(train_set)
+    classes = [train_set.entries[i]["class"] for i in train]
+    assert all(classes.count(c) == 2 for c in CLASSES)
+
+
+@pytest.mark.parametrize("features", ["hyp12", "hyp2"])
+def test_tiny_classifier_beats_chance_on_a_held_out_set(
+    train_set: gd.Dataset, test_set: gd.Dataset, features: str
+) -> None:
+    """A classifier trained on a tiny set scores ROC-AUC clearly above 0.5 on another set."""
+    clf, metrics = train_feature_set(
+        train_set, features, rng=np.random.default_rng(0), settings=SETTINGS
+    )
+    assert metrics.roc_auc >= MIN_HELDOUT_AUC  # held-out images of the training set
+    scores = evaluate(clf, test_set, rng=np.random.default_rng(1), settings=SETTINGS)
+    assert scores["roc_auc"] >= MIN_HELDOUT_AUC  # a set rendered from another seed
+
+
+def test_model_metadata_names_the_dataset(train_set: gd.Dataset, tmp_path: Path) -> None:
+    """A saved model records the dataset's seed, size and fingerprint and its held-out AUC."""
+    clf, metrics = train_feature_set(
+        train_set, "hyp12", rng=np.random.default_rng(0), settings=SETTINGS
+    )
+    loaded = GraspClassifier.load(clf.save(tmp_path / "hyp12.npz"))
+    meta = loaded.metadata["dataset"]
+    assert meta["seed"] == 21 and meta["size"] == len(train_set)
+    assert meta["fingerprint"] == train_set.fingerprint
+    assert loaded.metadata["heldout"]["roc_auc"] == pytest.approx(metrics.roc_auc, abs=1e-4)
+
+
+def test_cli_train_writes_loadable_models(train_set: gd.Dataset, tmp_path: Path, capsys) -> None:
+    """`grasp-sim train` writes one loadable file per set and prints its held-out ROC-AUC."""
+    out = tmp_path / "models"
+    code = cli_main(
+        ["train", "--data", str(train_set.root), "--features", "hyp12", "--fraction", "0.5",
+         "--out", str(out), "--pixels-per-image", "200"]
+    )  # fmt: skip
+    assert code == 0
+    assert "ROC-AUC" in capsys.readouterr().out
+    assert GraspClassifier.load(out / "hyp12.npz").feature_set.name == "hyp12"
+
+
+def test_cli_train_on_a_missing_dataset_exits_2(tmp_path: Path) -> None:
+    """`grasp-sim train` on a folder that is no dataset is a user error (exit 2)."""
+    assert cli_main(["train", "--data", str(tmp_path / "nothing")]) == 2
