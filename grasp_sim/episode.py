@@ -74,6 +74,13 @@ class EpisodeSettings:
             (e.g. ``workspace_half_extent``, ``yaw_range_deg``, ``randomize_lighting``).
         grasp: Overrides of :class:`grasp_sim.control.grasp.GraspSettings` fields
             (e.g. ``hold_s``, ``joint_noise_rad``).
+        roi_margin_m: Good points are looked for only where the workspace box (the
+            object patch grown by this margin, from the table top up to ``roi_height_m``)
+            projects into the left image; None looks everywhere. The robot knows where its
+            table is (the paper's camera is fixed and the objects are placed on taped
+            marks), and without this the far table edge, a strong edge filter response,
+            is often the upper-rightmost "good" point.
+        roi_height_m: Height of the workspace box above the table top [m].
         grasp_region: How a mesh file's good grasping points are marked (see
             :func:`grasp_sim.world.objects.get_object`); None = its documented default.
     """
@@ -83,6 +90,8 @@ class EpisodeSettings:
     settle_s: float = 0.3
     scene: Mapping[str, Any] = field(default_factory=dict)
     grasp: Mapping[str, Any] = field(default_factory=dict)
+    roi_margin_m: float | None = 0.08
+    roi_height_m: float = 0.30
     grasp_region: str | None = None
 
     @classmethod
@@ -220,6 +229,75 @@ def choose_grasp_pixel(good: np.ndarray, min_region_px: int = 1) -> tuple[int, i
     return int(u[i]), int(v[i])
 
 
+TABLE_EDGE_INSET_M = 0.05  # [m] keep picks this far inside the table's edges
+
+
+def _polygon_mask(rig, corners_world: np.ndarray) -> np.ndarray:
+    """Bool (H, W): the convex hull of world points projected into the left image."""
+    import cv2
+
+    uv, depth = rig.project(corners_world, "left")
+    mask = np.zeros((rig.height, rig.width), np.uint8)
+    if np.all(depth > 0):
+        cv2.fillConvexPoly(mask, cv2.convexHull(np.round(uv).astype(np.int32)), 1)
+    return mask.astype(bool)
+
+
+def workspace_roi(rig, half_extent_xy, margin_m: float, height_m: float) -> np.ndarray:
+    """Bool (H, W) mask of the left image where a grasp point may lie.
+
+    The projection of the workspace box (the placement patch grown by ``margin_m``, from
+    the table top up to ``height_m``), intersected with the projection of the table top:
+    a pixel that does not look at the table looks past it, at the background.
+
+    Args:
+        rig: The stereo rig (``project`` from world to the left image).
+        half_extent_xy: Half size (x, y) of the object placement patch [m].
+        margin_m: Growth of the patch on every side [m].
+        height_m: Box height above the table top [m].
+    """
+    from grasp_sim.world import layout
+
+    c, z = layout.WORKSPACE_CENTER, layout.TABLE_TOP_Z
+    hx, hy = np.asarray(half_extent_xy, float) + margin_m
+    box = np.array(
+        [
+            [c[0] + sx * hx, c[1] + sy * hy, z + dz]
+            for sx in (-1, 1)
+            for sy in (-1, 1)
+            for dz in (0.0, height_m)
+        ]
+    )
+    tx, ty = layout.TABLE_CENTER_XY
+    # Inset so that the table's own edges (strong edge responses) stay outside.
+    ax, ay = np.asarray(layout.TABLE_HALF_SIZE, float) - TABLE_EDGE_INSET_M
+    table = np.array([[tx + sx * ax, ty + sy * ay, z] for sx in (-1, 1) for sy in (-1, 1)])
+    return _polygon_mask(rig, box) & _polygon_mask(rig, table)
+
+
+def _true_surface_point(rig, depth: np.ndarray, u: int, v: int, snap_px: int):
+    """The true surface point that a pick at (u, v) aims at, from the rendered depth.
+
+    With ``snap_px`` > 0 it is the nearest surface within that radius (the rule the stereo
+    uses for a pick that sits just off a silhouette); else the pixel's own depth.
+    Returns None when no finite depth is there.
+    """
+    h, w = depth.shape
+    v0, v1, u0, u1 = (
+        max(0, v - snap_px),
+        min(h, v + snap_px + 1),
+        max(0, u - snap_px),
+        min(w, u + snap_px + 1),
+    )
+    patch = np.where(np.isfinite(depth[v0:v1, u0:u1]), depth[v0:v1, u0:u1], np.inf)
+    i = np.unravel_index(int(np.argmin(patch)), patch.shape)
+    z = float(patch[i])
+    if not np.isfinite(z) or z <= 0:
+        return None
+    uv = np.array([[u0 + i[1], v0 + i[0]]], float)
+    return rig.backproject(uv, np.array([z]), "left")[0]
+
+
 def check_source(features: str) -> str:
     """Validates a grasp-point source name (feature set or baseline)."""
     from grasp_sim.vision import FEATURE_SETS
@@ -355,6 +433,14 @@ def run_episode(
         else:
             prob = clf.probability_map(left)
             good = prob >= settings.threshold
+            if settings.roi_margin_m is not None:
+                scene_settings = scene.settings
+                good &= workspace_roi(
+                    scene.rig,
+                    scene_settings.workspace_half_extent,
+                    settings.roi_margin_m,
+                    settings.roi_height_m,
+                )
             pixel = choose_grasp_pixel(good, settings.min_region_px)
             extra["max_prob"] = float(prob.max())
             extra["n_good_points"] = int(good.sum())
@@ -368,18 +454,20 @@ def run_episode(
         u, v = pixel
         extra["pixel_on_object"] = bool(object_mask[v, u])
         extra["pixel_on_grasp_region"] = bool(grasp_mask[v, u])
-        true_point = None
-        if np.isfinite(depth[v, u]) and depth[v, u] > 0:
-            true_point = scene.rig.backproject(
-                np.array([[u, v]], float), np.array([depth[v, u]], float), "left"
-            )[0]
+        pad = clf.feature_set.pad if clf is not None else 0
+        true_point = _true_surface_point(scene.rig, depth, u, v, pad)
 
         # -- where it is in 3-d -----------------------------------------------------------
         t = time.perf_counter()
         if features == "oracle":
             point = true_point
         else:
-            point = stereo.triangulate_pixel(left, right, scene.rig, (u, v))
+            # Good points straddle the silhouette by up to the feature footprint (pad) on
+            # either side, so the pick often sits just off the object: snap to the nearest
+            # surface within that radius (the object stands in front of the table).
+            point = stereo.triangulate_pixel(
+                left, right, scene.rig, (u, v), stereo.StereoSettings(snap_to_near_px=pad)
+            )
         timings["stereo_s"] = time.perf_counter() - t
         if point is None:
             return record("no_disparity", pixel, None, true_point)

@@ -8,8 +8,11 @@ import pytest
 from grasp_sim.analysis.accuracy import (
     AccuracySettings,
     accurate_pixels,
+    class_counts,
     paper_accuracy,
+    per_class,
     roc_auc,
+    score_maps,
     top_k_precision,
     top_pixels,
 )
@@ -120,3 +123,36 @@ def test_roc_auc_of_perfect_and_inverted_maps():
     assert roc_auc(mask.astype(float), mask) == 1.0
     assert roc_auc(1.0 - mask, mask) == 0.0
     assert np.isnan(roc_auc(np.ones(SHAPE), np.zeros(SHAPE, dtype=bool)))
+
+
+def test_saturated_maps_are_ranked_by_the_rank_map():
+    """With H saturated at 1.0 over a region, h_rank (the logit) picks the top pixels."""
+    h = np.zeros(SHAPE)
+    h[:, :10] = 1.0  # a saturated band: by H alone, the top 15 are its first row-major pixels
+    logit = np.zeros(SHAPE)
+    logit[30:35, 5:8] = 50.0  # the truly highest 15 pixels
+    logit[:, :10] += 20.0
+    g = np.zeros(SHAPE)
+    g[30:35, 5:8] = 1.0  # full agrees only at the truly highest pixels
+    g[0, 0] = 0.5
+    assert paper_accuracy(h, g) == 0.0
+    assert paper_accuracy(h, g, h_rank=logit) == 1.0
+
+
+def test_score_maps_and_per_class_pool_images():
+    """score_maps fills every measure; per_class averages per class and pools into All."""
+    mask = np.zeros(SHAPE, dtype=bool)
+    mask[10:20, 10:20] = True
+    good = np.where(mask, 5.0, -5.0)
+    bad = -good
+    rng = np.random.default_rng(0)
+    scores = [
+        score_maps({"full": good, "hyp": m}, mask, mask | True, rng, cls=c)
+        for c, m in (("a", good), ("a", bad), ("b", good))
+    ]
+    assert scores[0].accuracy["hyp"] == 1.0 and scores[1].accuracy["hyp"] == 0.0
+    assert scores[0].precision["hyp"] == 1.0 and scores[1].precision["hyp"] == 0.0
+    assert scores[0].auc["full"] == 1.0 and scores[1].auc["hyp"] == 0.0
+    means = per_class(scores, "accuracy", "hyp")
+    assert means == {"a": 0.5, "b": 1.0, "All": pytest.approx(2 / 3)}
+    assert class_counts(scores) == {"a": 2, "b": 1, "All": 3}

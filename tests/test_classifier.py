@@ -148,6 +148,18 @@ def test_missing_model_file_is_refused(tmp_path):
         load_model(tmp_path / "none.npz")
 
 
+def test_numpy_metadata_is_stored_as_plain_json(trained, tmp_path):
+    """numpy scalars and arrays in metadata become JSON numbers and lists."""
+    model = GraspClassifier(
+        trained.feature_set,
+        trained.theta,
+        trained.bias,
+        metadata={"seed": np.int64(3), "counts": np.array([1, 2]), "frac": np.float32(0.5)},
+    )
+    loaded = GraspClassifier.load(model.save(tmp_path / "m.npz"))
+    assert loaded.metadata == {"seed": 3, "counts": [1, 2], "frac": 0.5}
+
+
 def test_model_file_stores_metadata_as_json(trained, tmp_path):
     """The file is numpy's zip of plain arrays; metadata and metrics are JSON strings."""
     path = trained.save(tmp_path / "m.npz")

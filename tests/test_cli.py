@@ -67,9 +67,21 @@ def test_episode_user_errors_exit_2(argv, needle, capsys):
 
 def test_episode_json_record(capsys):
     """`grasp-sim episode --json` prints one record object with the contract keys."""
-    assert main(["episode", "--object", "box", "--features", "oracle", "--seed", "0", "--json"]) == 0
+    assert (
+        main(["episode", "--object", "box", "--features", "oracle", "--seed", "0", "--json"]) == 0
+    )
     rec = json.loads(capsys.readouterr().out)
-    for key in ("object", "features", "seed", "success", "failure", "grasp_pixel",
-                "grasp_point_world", "grasp_point_error_m", "lift_m", "timings"):
+    for key in (
+        "object",
+        "features",
+        "seed",
+        "success",
+        "failure",
+        "grasp_pixel",
+        "grasp_point_world",
+        "grasp_point_error_m",
+        "lift_m",
+        "timings",
+    ):
         assert key in rec
     assert rec["object"] == "box" and rec["features"] == "oracle"

@@ -177,6 +177,7 @@ def test_bench_classify_json_shape(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["image"] == [640, 480] and out["threads"] == 1
     (row,) = out["results"]
-    assert set(row) == {"features", "dim", "dense_ms", "materialized_ms", "speedup", "fit_s"}
+    agreed = {"features", "dim", "dense_ms", "materialized_ms", "speedup", "fit_s"}
+    assert agreed <= set(row) and "dense_cpu_ms" in row
     assert row["features"] == "hyp12" and row["dim"] == 54
     assert row["dense_ms"] > 0 and row["materialized_ms"] > row["dense_ms"] and row["fit_s"] > 0

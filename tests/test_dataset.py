@@ -184,5 +184,7 @@ def test_novel_split_is_30_images_of_six_objects_from_the_robot_camera(tmp_path:
     assert spec.size == 180 and len(spec.counts) == 6
     ds = gd.generate(tmp_path / "novel", split="novel", per_class=1, classes=["hammer"])
     rig = make_rig()
-    np.testing.assert_allclose(ds.entries[0]["camera"]["T_world_camera"], rig.T_world_left, atol=1e-6)
+    np.testing.assert_allclose(
+        ds.entries[0]["camera"]["T_world_camera"], rig.T_world_left, atol=1e-6
+    )
     assert ds.mask(0).any()

@@ -22,6 +22,7 @@ from grasp_sim.vision import (
 )
 
 LOGIT_ATOL = 1e-4  # dense vs materialized logits (issue 2)
+FLOAT32_REL = 1e-6  # float32 rounding of a sum, relative to the sum of |terms|
 FEATURE_RTOL = 1e-5  # float32 features against a float64 hand computation
 FEATURE_ATOL = 1e-7
 SHAPES = [(48, 64), (13, 11)]  # a small image and one with odd, tiny sides
@@ -181,3 +182,26 @@ def test_materialize_rejects_pixels_outside_the_image():
     image = _random_image((10, 12), seed=8)
     with pytest.raises(ValueError, match="outside"):
         materialize(image, "hyp12", np.array([[10, 0]]))
+
+
+def test_dense_matches_materialized_for_fitted_weights():
+    """A fitted model (weights spanning many magnitudes) gives the same logits both ways."""
+    from grasp_sim.vision import fit, sample_pixels
+    from grasp_sim.vision.bench import synthetic_scene
+
+    rng = np.random.default_rng(9)
+    xs, ys = [], []
+    for _ in range(4):
+        image, mask = synthetic_scene(rng, (64, 48))
+        pixels, labels = sample_pixels(mask, 600, rng)
+        xs.append(materialize(image, "full", pixels))
+        ys.append(labels)
+    model = fit(np.concatenate(xs), np.concatenate(ys), "full", rng=rng)
+    image, _ = synthetic_scene(rng, (64, 48))
+    x = materialize(image, "full", _all_pixels(48, 64)).astype(np.float64)
+    reference = (x @ model.theta + model.bias).reshape(48, 64)
+    # float32 sums: the error scales with sum |theta_i x_i|, which a fit on few pixels makes
+    # large (opposite weights on nearly equal features), not with the logit itself.
+    scale = (np.abs(x * model.theta).sum(axis=1)).reshape(48, 64)
+    error = np.abs(model.logit_map(image) - reference)
+    assert np.all(error <= LOGIT_ATOL + FLOAT32_REL * scale)

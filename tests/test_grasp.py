@@ -19,18 +19,24 @@ OBJECTS = {
     "cylinder_8cm_half_kilo": SimpleObject("cylinder", (0.04, 0.07), 0.5),
     "box_6cm_yawed": SimpleObject("box", (0.03, 0.03, 0.06), 0.2, yaw=0.5),
     "cylinder_off_centre": SimpleObject("cylinder", (0.03, 0.06), 0.3, xy=(0.62, 0.01)),
+    # Flat: taken from above, across y; lying along y it needs the turned second try.
+    "flat_block_along_x": SimpleObject("box", (0.055, 0.025, 0.02), 0.1),
+    "flat_block_along_y": SimpleObject("box", (0.055, 0.025, 0.02), 0.1, yaw=np.pi / 2),
 }
 
 
 def _true_grasp_point(obj: SimpleObject) -> np.ndarray:
-    """The point on the object's right-hand (-y) surface at two thirds of its height."""
+    """The point on the object's right-hand (-y) surface at two thirds of its height (at
+    its upper edge for a flat object, as the upper-rightmost pixel would be)."""
     if obj.kind == "cylinder":
         reach = obj.size[0]
     else:  # the box's lowest y over its four corners
         c, s = np.cos(obj.yaw), np.sin(obj.yaw)
         reach = abs(s) * obj.size[0] + abs(c) * obj.size[1]
     x, y = obj.xy
-    return np.array([x, y - reach, layout.TABLE_TOP_Z + 2 * obj.size[-1] * 2 / 3])
+    height = 2 * obj.size[-1]
+    z = height if height < 0.05 else height * 2 / 3
+    return np.array([x, y - reach, layout.TABLE_TOP_Z + z])
 
 
 def _grasp(obj: SimpleObject, target: np.ndarray, seed: int = 0):
@@ -50,6 +56,7 @@ def test_lifts_simple_object_from_its_true_grasp_point(name):
     assert r.touching
     assert r.lift_m >= MIN_LIFT_M
     assert r.ik_pos_err_m <= 1e-3
+    assert r.attempts == (2 if name == "flat_block_along_y" else 1)
 
 
 def test_out_of_reach_target_is_ik_unreachable_and_not_simulated():

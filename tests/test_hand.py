@@ -22,6 +22,9 @@ CLOSE_S = 0.6
 CLOSED_PROXIMAL_MIN_DEG = 130.0  # closing on nothing reaches (nearly) the 140 deg stop
 JOINT_RANGE_SLACK_RAD = 0.02  # soft joint limits may be overrun this much
 REST_SPEED_TOL = 0.05  # [rad/s] fingers at rest after closing
+FREE_RATIO = 1.0 / 3.0  # TorqueSwitch: distal at 1/3 of the proximal in free motion
+FREE_RATIO_TOL = 0.05
+BREAKAWAY_MIN_RAD = 0.3  # a blocked proximal's distal winds on at least this far past 1/3
 CYLINDER = SimpleObject(kind="cylinder", size=(0.03, 0.06), mass=HOLD_MASS_KG)
 AIR_POINT = np.array([0.55, -0.08, 0.95])  # [m] a grasp point in free space above the table
 
@@ -31,8 +34,9 @@ def _step(model, data, seconds):
 
 
 @pytest.mark.parametrize("grip", GRIPS)
-def test_hand_holds_half_a_kilo_cylinder_against_gravity(grip):
-    """A 0.5 kg cylinder closed on in free space stays put for 2 s once gravity acts."""
+def _close_on_cylinder_in_air(grip):
+    """The arm still at a grasp pose in free space, a cylinder between the open fingers,
+    gravity off, the hand closed on it. Returns (model, data, handles, gravity)."""
     model, data = build_scene(CYLINDER)
     h = RobotHandles.from_model(model)
     poses = grasp_poses(AIR_POINT, ApproachSettings(grip=grip, drop_m=0.0))
@@ -47,6 +51,13 @@ def test_hand_holds_half_a_kilo_cylinder_against_gravity(grip):
     _step(model, data, 0.2)
     data.ctrl[h.hand_act] = hand.hand_ctrl(1.0, poses.spread)
     _step(model, data, CLOSE_S)
+    return model, data, h, gravity
+
+
+@pytest.mark.parametrize("grip", GRIPS)
+def test_hand_holds_half_a_kilo_cylinder_against_gravity(grip):
+    """A 0.5 kg cylinder closed on in free space stays put for 2 s once gravity acts."""
+    model, data, h, gravity = _close_on_cylinder_in_air(grip)
     start = data.body(OBJECT_BODY).xpos.copy()
     model.opt.gravity[:] = gravity
     _step(model, data, HOLD_S)
@@ -70,3 +81,23 @@ def test_hand_closes_on_nothing_without_exploding():
     proximal = [i for i, j in enumerate(hand.HAND_JOINTS) if j.endswith("_prox")]
     assert np.all(np.degrees(q[proximal]) > CLOSED_PROXIMAL_MIN_DEG)
     assert np.max(np.abs(data.qvel[h.hand_dof])) < REST_SPEED_TOL
+
+
+def test_distal_follows_the_proximal_at_a_third_in_free_motion():
+    """Half-way through closing on nothing every distal is at 1/3 of its proximal."""
+    model, data = build_scene(None)
+    h = RobotHandles.from_model(model)
+    data.ctrl[h.hand_act] = hand.hand_ctrl(1.0)
+    _step(model, data, 0.12)  # proximals near 50 deg, still moving
+    q = dict(zip(hand.HAND_JOINTS, data.qpos[h.hand_qpos], strict=True))
+    for f in ("f1", "f2", "f3"):
+        assert q[f + "_prox"] > np.deg2rad(20)
+        assert abs(q[f + "_dist"] / q[f + "_prox"] - FREE_RATIO) < FREE_RATIO_TOL
+
+
+def test_distal_winds_on_once_the_proximal_is_blocked():
+    """Closed on a cylinder, the blocked fingers' distals have gone well past 1/3."""
+    model, data, h, _ = _close_on_cylinder_in_air("power")
+    q = dict(zip(hand.HAND_JOINTS, data.qpos[h.hand_qpos], strict=True))
+    past = [q[f + "_dist"] - q[f + "_prox"] / 3 for f in ("f1", "f2", "f3")]
+    assert max(past) > BREAKAWAY_MIN_RAD

@@ -40,6 +40,8 @@ TABLES = (
 OTHERS = ("REPORT.md", "results.json", "per_image.csv")
 N_SETS = 5
 N_QUICK_SWEEP = 6  # QUICK_TIMING: 3 filter counts x 2 windows
+# float32 filtering of differently padded images differs in the last bits (~1e-9 here).
+FEATURE_RTOL, FEATURE_ATOL = 1e-5, 1e-7
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +53,7 @@ def quick_run(tmp_path_factory) -> Path:
 
 
 def test_quick_run_writes_every_artefact(quick_run: Path):
-    """Every figure, every table as .md and .csv, the report and the JSON exist and are non-empty."""
+    """Every figure, each table as .md and .csv, the report and the JSON exist, non-empty."""
     names = [*FIGURES, *(f"{t}.{ext}" for t in TABLES for ext in ("md", "csv")), *OTHERS]
     for name in names:
         path = quick_run / name
@@ -114,7 +116,8 @@ def test_hypothesis_features_are_columns_of_full(hyp: str):
     image = rng.integers(0, 256, (40, 48, 3), dtype=np.uint8)
     pixels = np.array([[0, 0], [39, 47], [20, 1], [5, 30]])
     sliced = materialize(image, "full", pixels)[:, column_index(hyp)]
-    np.testing.assert_array_equal(sliced, materialize(image, hyp, pixels))
+    own = materialize(image, hyp, pixels)
+    np.testing.assert_allclose(sliced, own, rtol=FEATURE_RTOL, atol=FEATURE_ATOL)
 
 
 def test_linear_fit_recovers_a_line():

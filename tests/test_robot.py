@@ -11,7 +11,7 @@ import pinocchio as pin
 import pytest
 from _robot_scene import SimpleObject, build_scene
 
-from grasp_sim.control.grasp import min_jerk
+from grasp_sim.control.runner import min_jerk
 from grasp_sim.world import layout
 from grasp_sim.world.cameras import make_rig
 from grasp_sim.world.robot import (
@@ -19,6 +19,7 @@ from grasp_sim.world.robot import (
     JOINT_LIMITS,
     PREFIX,
     TOOL_FRAME,
+    WAM_XML,
     RobotHandles,
     build_robot,
     load_pinocchio,
@@ -112,3 +113,10 @@ def test_home_pose_keeps_the_arm_out_of_the_stereo_view(scene):
             & (uv[:, 1] < layout.IMAGE_HEIGHT)
         )
         assert not inside.any(), f"{inside.sum()} arm points in the {eye} image"
+
+
+def test_asset_home_keyframe_is_home_qpos():
+    """wam.xml's `home` keyframe is robot.HOME_QPOS with the hand open."""
+    model = mujoco.MjModel.from_xml_path(str(WAM_XML))
+    key = model.key("home")
+    assert np.allclose(key.qpos[:7], HOME_QPOS) and np.allclose(key.qpos[7:], 0.0)

@@ -66,7 +66,7 @@ def test_failing_trials_are_recorded_and_the_rest_finish(tmp_path, backend):
 
 def test_backends_give_equal_records_and_the_summary_counts_the_log(tmp_path):
     """Real episodes on both backends give the same records; the report counts the log."""
-    config = _config(["eraser", "mug"], ["oracle", "random"], function=DEFAULT_TRIAL_FN)
+    config = _config(["eraser", "mug"], ["oracle", "hyp12"], function=DEFAULT_TRIAL_FN)
     runs = {}
     for backend in BACKENDS:
         out = tmp_path / backend

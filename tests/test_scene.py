@@ -98,7 +98,7 @@ def test_depth_matches_known_points():
         depth[uv[on_table, 1], uv[on_table, 0]], t[on_table], atol=DEPTH_TOL_M
     )
     # Box: the centre of its top face.
-    top = scene.object_pose() @ np.array([0, 0, 0.13, 1.0])
+    top = scene.object_pose() @ np.array([0, 0, OBJECTS["box"].height_m, 1.0])
     (u, v), z = (x[0] for x in rig.project(top[None, :3]))
     assert depth[round(v), round(u)] == pytest.approx(z, abs=DEPTH_TOL_M)
     scene.close()
@@ -187,3 +187,25 @@ def test_visible_grasp_points_lie_on_the_region():
     distance = trimesh.proximity.ProximityQuery(grasp_mesh).on_surface(points[::5])[1]
     assert distance.max() < BACKPROJECT_TOL_M
     scene.close()
+
+
+def test_scenes_sharing_the_gl_context_render_independently():
+    """Interleaved renders of two live scenes equal each scene's own renders."""
+    a = build_scene(OBJECTS["mug"], np.random.default_rng(1), FAST)
+    b = build_scene(
+        OBJECTS["bottle"], np.random.default_rng(2), dataclasses.replace(FAST, width=200)
+    )
+    rgb_a, depth_a = a.render_rgb("left"), a.render_depth("left")
+    rgb_b = b.render_rgb("right")
+    seg_b = b.render_segmentation("right")
+    np.testing.assert_array_equal(a.render_rgb("left"), rgb_a)
+    np.testing.assert_array_equal(a.render_depth("left"), depth_a)
+    b.close()
+    np.testing.assert_array_equal(a.render_rgb("left"), rgb_a)
+    again = build_scene(
+        OBJECTS["bottle"], np.random.default_rng(2), dataclasses.replace(FAST, width=200)
+    )
+    np.testing.assert_array_equal(again.render_rgb("right"), rgb_b)
+    np.testing.assert_array_equal(again.render_segmentation("right"), seg_b)
+    a.close()
+    again.close()

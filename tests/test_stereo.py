@@ -25,6 +25,8 @@ MAX_GROSS_FRACTION = 0.08  # silhouette and shadowed-face pixels may mismatch
 MIN_VALID_FRACTION = 0.85  # object pixels that must get a disparity
 TOP_FACE_Z_TOL_M = 0.004  # [m] triangulated top face against its true height
 DISPARITY_TOL_PX = 0.5  # [px] median disparity error on the table
+SNAP_PX = 5  # [px] snapping radius, beyond the 3 px gap to the silhouette
+SNAP_DEPTH_TOL_M = 0.01  # [m] the snapped depth is the box's, not the table's (>5 cm apart)
 
 BOX_HALF = np.array([0.06, 0.04, 0.05])  # [m] textured box on the table
 
@@ -207,3 +209,17 @@ def test_triangulates_world_scene_silhouettes(name: str) -> None:
             errors.append(np.linalg.norm(point - truth))
     assert len(errors) >= MIN_VALID_FRACTION * 40
     assert np.median(errors) <= MEDIAN_ERR_M
+
+
+def test_snap_takes_the_nearer_surface_beside_a_silhouette(pair: Pair) -> None:
+    """A pixel on the table just right of the box gets the box's depth with snapping on."""
+    rows = np.flatnonzero(pair.box.any(axis=1))
+    v = int(rows[len(rows) // 2])
+    u = int(np.flatnonzero(pair.box[v]).max()) + 3  # 3 px right of the silhouette
+    assert not pair.box[v, u]
+    plain = stereo.triangulate(pair.left, pair.right, pair.rig, (u, v))
+    snap = replace(stereo.DEFAULT_SETTINGS, snap_to_near_px=SNAP_PX)
+    snapped = stereo.triangulate(pair.left, pair.right, pair.rig, (u, v), snap)
+    box_depth = pair.depth[v, u - 3]
+    assert abs(plain.point_camera[2] - pair.depth[v, u]) <= SNAP_DEPTH_TOL_M  # the table
+    assert abs(snapped.point_camera[2] - box_depth) <= SNAP_DEPTH_TOL_M  # the box

@@ -163,19 +163,21 @@
     </body>
   </worldbody>
 
-  <!-- TorqueSwitch stand-in, per finger: the motor drives the tendon q_prox + q_dist, and a
-       coupling spring on q_dist - q_prox/3 makes the distal follow at 1/3 in free motion.
-       Once the proximal is blocked the motor force keeps winding the distal on alone
-       (deflecting the spring), as the real clutch does. -->
+  <!-- TorqueSwitch stand-in, per finger: the motor drives the tendon q_prox + q_dist/3, so
+       its torque reaches the distal at 1/3 and (the two joints having equal armature and
+       damping) the distal turns at 1/3 the proximal's rate; a coupling spring on
+       q_dist - q_prox/3 keeps that ratio. Once the proximal is blocked the motor keeps
+       winding and only the distal can move on, deflecting the spring, as behind the real
+       clutch. -->
   <tendon>
-    <fixed name="f1_drive"><joint joint="f1_prox" coef="1"/><joint joint="f1_dist" coef="1"/></fixed>
-    <fixed name="f2_drive"><joint joint="f2_prox" coef="1"/><joint joint="f2_dist" coef="1"/></fixed>
-    <fixed name="f3_drive"><joint joint="f3_prox" coef="1"/><joint joint="f3_dist" coef="1"/></fixed>
-    <!-- stiffness 1.5 N m/rad: the 1.2 N m drive limit deflects the distal 0.8 rad past 1/3,
-         i.e. to its 48 deg stop, once the proximal is blocked. -->
-    <fixed name="f1_couple" stiffness="1.5" springlength="0"><joint joint="f1_dist" coef="1"/><joint joint="f1_prox" coef="-0.333333"/></fixed>
-    <fixed name="f2_couple" stiffness="1.5" springlength="0"><joint joint="f2_dist" coef="1"/><joint joint="f2_prox" coef="-0.333333"/></fixed>
-    <fixed name="f3_couple" stiffness="1.5" springlength="0"><joint joint="f3_dist" coef="1"/><joint joint="f3_prox" coef="-0.333333"/></fixed>
+    <fixed name="f1_drive"><joint joint="f1_prox" coef="1"/><joint joint="f1_dist" coef="0.333333"/></fixed>
+    <fixed name="f2_drive"><joint joint="f2_prox" coef="1"/><joint joint="f2_dist" coef="0.333333"/></fixed>
+    <fixed name="f3_drive"><joint joint="f3_prox" coef="1"/><joint joint="f3_dist" coef="0.333333"/></fixed>
+    <!-- stiffness 0.667 N m/rad: the distal's share of the 1.6 N m drive cap, 0.533 N m,
+         deflects it 0.8 rad past 1/3, i.e. to its 48 deg stop, once the proximal is blocked. -->
+    <fixed name="f1_couple" stiffness="0.667" springlength="0"><joint joint="f1_dist" coef="1"/><joint joint="f1_prox" coef="-0.333333"/></fixed>
+    <fixed name="f2_couple" stiffness="0.667" springlength="0"><joint joint="f2_dist" coef="1"/><joint joint="f2_prox" coef="-0.333333"/></fixed>
+    <fixed name="f3_couple" stiffness="0.667" springlength="0"><joint joint="f3_dist" coef="1"/><joint joint="f3_prox" coef="-0.333333"/></fixed>
   </tendon>
 
   <equality>
@@ -193,10 +195,18 @@
     <position name="j7" class="flange" joint="j7" ctrlrange="-2.95 2.95"/>
     <!-- Spread: stiff position servo, 2 N m cap. -->
     <position name="spread" joint="f1_spread" ctrlrange="0 3.14159" kp="20" kv="1" forcerange="-2 2"/>
-    <!-- Close: ctrl is the drive tendon length, 0 open .. 3.258 = 140 deg + 140/3 deg closed;
-         the 1.2 N m cap is the grip (about 20-40 N at the pads). -->
-    <position name="f1_close" tendon="f1_drive" ctrlrange="0 3.258" kp="10" kv="0.3" forcerange="-1.2 1.2"/>
-    <position name="f2_close" tendon="f2_drive" ctrlrange="0 3.258" kp="10" kv="0.3" forcerange="-1.2 1.2"/>
-    <position name="f3_close" tendon="f3_drive" ctrlrange="0 3.258" kp="10" kv="0.3" forcerange="-1.2 1.2"/>
+    <!-- Close: ctrl is the drive tendon length, 0 open .. 2.7154 = 140 deg + (140/3)/3 deg
+         closed; the 1.6 N m cap is the grip (about 20-40 N at the pads). -->
+    <position name="f1_close" tendon="f1_drive" ctrlrange="0 2.7154" kp="10" kv="0.3" forcerange="-1.6 1.6"/>
+    <position name="f2_close" tendon="f2_drive" ctrlrange="0 2.7154" kp="10" kv="0.3" forcerange="-1.6 1.6"/>
+    <position name="f3_close" tendon="f3_drive" ctrlrange="0 2.7154" kp="10" kv="0.3" forcerange="-1.6 1.6"/>
   </actuator>
+
+  <!-- Home (= robot.HOME_QPOS): arm swung to the right, out of the stereo head's view; hand
+       open. qpos: 7 arm joints, then f1 spread/prox/dist, f2 spread/prox/dist, f3 prox/dist.
+       build_robot() drops it (see robot.reset_to_home). -->
+  <keyframe>
+    <key name="home" qpos="-1.57 1.0 0 2.5 -1.57 -0.96 1.23  0 0 0  0 0 0  0 0"
+         ctrl="-1.57 1.0 0 2.5 -1.57 -0.96 1.23  0 0 0 0"/>
+  </keyframe>
 </mujoco>

@@ -189,6 +189,10 @@ def roc_auc(
 
 # Negatives scored per image by the whole-image ROC-AUC (all positives are kept).
 AUC_NEGATIVES = 20_000
+# Top pixels this close to the image edge [px] count as "at the border" (a diagnostic:
+# the filters' reflected border makes strong edges there).
+BORDER_PX = 2
+IMAGE_MEASURES = ("top_h", "precision", "auc", "auc_object", "on_object", "at_border")
 
 
 @dataclass(frozen=True)
@@ -204,6 +208,8 @@ class ImageScore:
         precision: Top-k precision on the grasp mask, per set.
         auc: Pixel ROC-AUC over the image (negatives subsampled), per set.
         auc_object: Pixel ROC-AUC over the object's pixels, per set.
+        on_object: Share of the top pixels on the object's silhouette, per set.
+        at_border: Share of the top pixels within ``BORDER_PX`` of the image edge, per set.
     """
 
     split: str
@@ -214,6 +220,8 @@ class ImageScore:
     precision: dict[str, float]
     auc: dict[str, float]
     auc_object: dict[str, float]
+    on_object: dict[str, float]
+    at_border: dict[str, float]
 
 
 def score_maps(
@@ -249,9 +257,8 @@ def score_maps(
     probs = {name: 1.0 / (1.0 + np.exp(-np.clip(m, -700.0, 700.0))) for name, m in z.items()}
     g = probs[reference]
     seed = int(rng.integers(2**63))
-    out: dict[str, dict[str, float]] = {
-        k: {} for k in ("accuracy", "top_h", "precision", "auc", "auc_object")
-    }
+    out: dict[str, dict[str, float]] = {k: {} for k in ("accuracy", *IMAGE_MEASURES)}
+    rows, cols = grasp.shape
     for name, logit in z.items():
         h = probs[name]
         if name != reference:
@@ -263,6 +270,9 @@ def score_maps(
             logit, grasp, max_negatives=AUC_NEGATIVES, rng=np.random.default_rng(seed)
         )
         out["auc_object"][name] = roc_auc(logit[obj], grasp[obj]) if obj.any() else float("nan")
+        out["on_object"][name] = float(np.mean(obj[pix[:, 0], pix[:, 1]]))
+        edge = np.minimum.reduce([pix[:, 0], pix[:, 1], rows - 1 - pix[:, 0], cols - 1 - pix[:, 1]])
+        out["at_border"][name] = float(np.mean(edge < BORDER_PX))
     return ImageScore(split, index, cls, **out)
 
 

@@ -108,10 +108,12 @@ def plot_spectrum(spectrum: Spectrum, path: Path, *, scaled: Spectrum | None = N
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     n = min(100, spectrum.eigenvalues.size)
     k = np.arange(1, n + 1)
-    ax.semilogy(k, np.maximum(spectrum.normalized[:n], 1e-12), "o-", ms=3, label="grasp_sim")
+    ax.semilogy(k, np.maximum(spectrum.normalized[:n], 1e-12), "o-", ms=3, label="grasp_sim (raw)")
     if scaled is not None:
         m = min(100, scaled.eigenvalues.size)
-        ax.semilogy(np.arange(1, m + 1), scaled.normalized[:m], "--", label="standardised")
+        ax.semilogy(
+            np.arange(1, m + 1), scaled.normalized[:m], "--", label="grasp_sim (standardised)"
+        )
     ax.axvline(spectrum.n_energy, color="tab:blue", ls=":")
     ax.axvline(paper.PCA_EIGENVECTORS_99, color=PAPER_COLOR, ls="--", label="paper: 9 for 99%")
     ax.set(xlabel="eigenvalue index", ylabel="λ / λmax (log)", title="Fig. 1: eigen-spectrum")

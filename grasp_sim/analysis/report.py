@@ -151,9 +151,11 @@ def _pca_text(n: dict) -> str:
     return (
         f"On raw features (the paper's choice) the first eigenvector holds "
         f"{p['first_energy']:.1%} of the energy and {p['eigenvectors_99']} eigenvectors hold "
-        f"99% (paper: 9); on standardised features it takes {s['eigenvectors_99']}, so a low "
-        "count on raw features mostly says that a few features have a much larger scale than "
-        f"the rest. Over the top {p['n_eigenvectors_summarised']} raw eigenvectors the filter "
+        f"99% (paper: 9); on standardised features it takes {s['eigenvectors_99']}"
+        + (", so the low count on raw features mostly says that a few features have a much "
+           "larger scale than the rest." if s["eigenvectors_99"] > 3 * p["eigenvectors_99"]
+           else ", so the low count is not an artefact of the features' scales.")
+        + f" Over the top {p['n_eigenvectors_summarised']} raw eigenvectors the filter "
         f"groups carry {groups} (a uniform share would give the six edge filters 30%); the "
         f"filters holding 90% of the loading are {', '.join(p['dominant'])}. On standardised "
         f"features the heaviest six are {', '.join(s['top6'])} ({s['edge_in_top6']} edge). "
@@ -230,15 +232,38 @@ def _hypotheses_text(n: dict) -> list[str]:
     return lines
 
 
+def _diagnostic_text(n: dict) -> str:
+    gt = n["ground_truth"]
+    worst = max(
+        ((split, name, v) for split in ("synthetic", "novel")
+         for name, v in gt[split]["at_border"].items()),
+        key=lambda t: t[2],
+    )  # fmt: skip
+    full_on = gt["novel"]["on_object"]["full"]
+    return (
+        f"On the novel split {full_on:.0%} of `full`'s top-15 pixels lie on the object at all. "
+        f"Up to {worst[2]:.0%} of a set's top pixels ({worst[1]}, {worst[0]}) lie within 2 px "
+        "of the image edge, where the table's border and the background make the strongest "
+        "edges of the image: the filters answer to edges, not to objects."
+    )
+
+
 def _timing_text(n: dict) -> str:
     tim = n["timing"]
     sec, fits, whole = tim["seconds"], tim["fits"], tim["whole_image_s"]
     check = ""
     if "full" in whole:
+        errors = {k: sec[f"{k}/materialized"] / v - 1.0 for k, v in whole.items() if v}
+        close = [k for k, e in errors.items() if abs(e) <= 0.25]
         check = (
             f" Timed directly on the whole image, the materialized path takes "
-            f"{_num(whole['full'])} s for full and {_num(whole.get('hyp12'))} s for hyp12."
-        )
+            f"{_num(whole['full'])} s for full and {_num(whole.get('hyp12'))} s for hyp12; the "
+            f"extrapolation is within 25% of the direct time for {len(close)} of "
+            f"{len(errors)} sets"
+            + (f" (off: {', '.join(f'{k} {e:+.0%}' for k, e in errors.items() if k not in close)})"
+               if len(close) < len(errors) else "")
+            + "."
+        )  # fmt: skip
     return (
         f"Dense path (each filter's energy correlated with its window of weights): full "
         f"{_num(sec.get('full/dense'), 3)} s, hyp12 {_num(sec.get('hyp12/dense'), 3)} s per "
@@ -316,6 +341,8 @@ def report_markdown(numbers: dict, context: dict, tables: dict, artefacts: Seque
         "## Beyond the paper: against the ground-truth grasp masks",
         "",
         tables["beyond_summary"].to_markdown(),
+        _diagnostic_text(n),
+        "",
         "![precision](beyond_precision.png)",
         "",
         "![object AUC](beyond_auc_object.png)",

@@ -34,6 +34,7 @@ import numpy as np
 
 from grasp_sim.analysis import figures, paper
 from grasp_sim.analysis.accuracy import (
+    IMAGE_MEASURES,
     PAPER_ACCURACY,
     AccuracySettings,
     ImageScore,
@@ -52,11 +53,11 @@ from grasp_sim.analysis.timing import (
     path_fits,
     timing_sweep,
 )
-from grasp_sim.exceptions import OutputDirError
+from grasp_sim.exceptions import DatasetError, OutputDirError
 
 SETS = ("full", "hyp1", "hyp2", "hyp12", "saxena")
 HYPS = paper.HYPOTHESES
-MEASURES = ("top_h", "precision", "auc", "auc_object")
+MEASURES = IMAGE_MEASURES
 Progress = Callable[[str], None]
 
 
@@ -185,11 +186,13 @@ def column_index(sub: str, of: str = "full") -> np.ndarray:
     return np.array([position[name] for name in feature_names(get_feature_set(sub))])
 
 
-def labelled_features(dataset, indices, n_pixels: int, hard_share: float, rng):
-    """``full`` and ``saxena`` features and labels of labelled pixels of some images.
+def labelled_features(
+    dataset, indices, n_pixels: int, hard_share: float, rng, *, saxena: bool = True
+):
+    """``full`` (and ``saxena``) features and labels of labelled pixels of some images.
 
     Returns:
-        (x_full (N, 500) float32, x_saxena (N, 459) float32, y (N,) int64).
+        (x_full (N, 500) float32, x_saxena (N, 459) float32 or None, y (N,) int64).
     """
     from grasp_sim.training import sample_labelled_pixels
     from grasp_sim.vision import materialize
@@ -200,9 +203,11 @@ def labelled_features(dataset, indices, n_pixels: int, hard_share: float, rng):
         pixels, y = sample_labelled_pixels(grasp, obj, n_pixels, rng, hard_share)
         image = dataset.image(i)
         full.append(materialize(image, "full", pixels))
-        sax.append(materialize(image, "saxena", pixels))
+        if saxena:
+            sax.append(materialize(image, "saxena", pixels))
         labels.append(y)
-    return np.concatenate(full), np.concatenate(sax), np.concatenate(labels).astype(np.int64)
+    x_sax = np.concatenate(sax) if saxena else None
+    return np.concatenate(full), x_sax, np.concatenate(labels).astype(np.int64)
 
 
 def train_models(x_full, x_sax, y, rng: np.random.Generator, metadata: dict) -> dict:
@@ -262,6 +267,11 @@ def analyse(synthetic, novel, settings: ReproduceSettings, say: Progress):
     seconds: dict[str, float] = {}
     t = time.perf_counter()
     train_idx, held_idx = split_images(synthetic, settings.train_fraction, rng_split)
+    if not len(held_idx) or not len(novel):
+        raise DatasetError(
+            f"{synthetic.root} leaves no held-out image (it needs two or more images a class)"
+            if not len(held_idx) else f"{novel.root} holds no image"
+        )  # fmt: skip
     if settings.max_eval_images and len(held_idx) > settings.max_eval_images:
         held_idx = np.sort(rng_split.choice(held_idx, settings.max_eval_images, replace=False))
     say(f"training on {len(train_idx)} images; scoring {len(held_idx)} + {len(novel)} novel")
@@ -292,7 +302,7 @@ def analyse(synthetic, novel, settings: ReproduceSettings, say: Progress):
     t = time.perf_counter()
     say("LDA beside logistic regression on held-out features")
     xh, _, yh = labelled_features(
-        synthetic, held_idx, settings.heldout_pixels_per_image, hard, rng_held
+        synthetic, held_idx, settings.heldout_pixels_per_image, hard, rng_held, saxena=False
     )
     full = models["full"]
     linear = compare_linear(x_full, y, xh, yh, logistic_logit=xh @ full.theta + full.bias)
@@ -433,23 +443,22 @@ def summary_table(syn, nov, k: int) -> figures.Table:
     """Beyond the paper, "All" rows: every set on both splits, every measure."""
     from grasp_sim.vision import get_feature_set
 
-    columns: tuple[str, ...] = ("set", "dim")
-    for split in ("synthetic", "novel"):
-        columns += (f"vs full ({split})", f"P@{k} ({split})", f"AUC image ({split})",
-                    f"AUC object ({split})")  # fmt: skip
+    measures = ("precision", "on_object", "at_border", "auc", "auc_object")
+    columns = ("split", "set", "dim", "vs full", f"P@{k}", "on object", "at border",
+               "AUC image", "AUC object")  # fmt: skip
     rows = []
-    for s in SETS:
-        row: list = [s, get_feature_set(s).dim]
-        for scores in (syn, nov):
-            row.append(per_class(scores, "accuracy", s)["All"] if s != "full" else 1.0)
-            row += [per_class(scores, m, s)["All"] for m in ("precision", "auc", "auc_object")]
-        rows.append(tuple(row))
-    fmts = ("", "") + ("{:.2%}", "{:.1%}", "{:.3f}", "{:.3f}") * 2
+    for split, scores in (("synthetic", syn), ("novel", nov)):
+        for s in SETS:
+            acc = per_class(scores, "accuracy", s)["All"] if s != "full" else 1.0
+            gt = [per_class(scores, m, s)["All"] for m in measures]
+            rows.append((split, s, get_feature_set(s).dim, acc, *gt))
+    fmts = ("", "", "", "{:.2%}", "{:.1%}", "{:.1%}", "{:.1%}", "{:.3f}", "{:.3f}")
     note = (
         "vs full: the paper's measure against `full` (100% for `full` by definition; "
         "`saxena` shown for scale). The other columns compare each map with the "
-        "ground-truth grasp mask. AUC image: all grasp pixels against 20,000 random others "
-        "per image."
+        f"ground-truth grasp mask; on object / at border: share of the top {k} on the object "
+        "at all / within 2 px of the image edge. AUC image: all grasp pixels against 20,000 "
+        "random others per image."
     )
     title = "Beyond the paper: every set, all images"
     return figures.Table("beyond_summary", title, columns, tuple(rows), fmts, note)

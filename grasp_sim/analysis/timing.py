@@ -20,7 +20,8 @@ paths on one 640x480 image:
 
 Each is timed for every named feature set and for a sweep of random filter subsets
 at windows 5 and 3, with OpenCV limited to ``threads`` threads (1 by default, like
-the paper's single process) and the best of ``repeats`` runs kept.
+the paper's single process) and the best of ``repeats`` rounds kept (rounds interleave
+all points, so a burst of load from other processes spoils one round, not one point).
 """
 
 from __future__ import annotations
@@ -51,8 +52,8 @@ class TimingSettings:
         threads: OpenCV threads while timing (restored afterwards).
     """
 
-    repeats: int = 3
-    dense_repeats: int = 7
+    repeats: int = 5
+    dense_repeats: int = 9
     subset_rows: tuple[int, int] = (1, 48)
     check_whole: bool = True
     sweep_filters: tuple[int, ...] = (1, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20)
@@ -143,72 +144,63 @@ def sweep_feature_sets(settings: TimingSettings, rng: np.random.Generator) -> li
     return sets
 
 
-def time_classifier(
-    classifier,
-    image: np.ndarray,
-    settings: TimingSettings,
-    rng: np.random.Generator,
-    *,
-    label: str,
-    kind: str,
-) -> list[TimingPoint]:
-    """Dense and materialized seconds per image for one classifier.
+@dataclass(frozen=True)
+class _Job:
+    """The timed calls of one classifier (dense, the two row bands, the whole-image check)."""
 
-    Args:
-        classifier: A ``vision.GraspClassifier``.
-        image: RGB image, shape (480, 640, 3), uint8.
-        settings: Timing settings.
-        rng: Random generator (pixel subsets).
-        label: Row label.
-        kind: ``"set"`` or ``"sweep"``.
+    label: str
+    kind: str
+    dim: int
+    calls: dict[str, Callable[[], object]]
+    band_pixels: tuple[int, int]
 
-    Returns:
-        Two points: dense, then materialized (extrapolated).
-    """
+
+def _job(classifier, image: np.ndarray, settings: TimingSettings, rng, label: str, kind: str):
     from grasp_sim.vision import good_points, materialize, materialized_logit_map
 
-    fs = classifier.feature_set
+    fs, energy, bias = classifier.feature_set, classifier.energy, classifier.bias
     theta = classifier.theta.astype(np.float32)
     height, width = image.shape[:2]
-    n_image = height * width
 
     def dense() -> None:
         good_points(classifier.probability_map(image), GOOD_THRESHOLD)
 
-    def materialized(pixels: np.ndarray) -> Callable[[], None]:
+    def band(pixels: np.ndarray) -> Callable[[], None]:
         def run() -> None:
-            logit = materialize(image, fs, pixels, energy=classifier.energy) @ theta
-            prob = 1.0 / (1.0 + np.exp(-np.clip(logit + classifier.bias, -80, 80)))
+            logit = materialize(image, fs, pixels, energy=energy) @ theta
+            prob = 1.0 / (1.0 + np.exp(-np.clip(logit + bias, -80, 80)))
             _ = pixels[prob >= GOOD_THRESHOLD]
 
         return run
 
-    counts, times = [], []
-    for rows in settings.subset_rows:
+    calls: dict[str, Callable[[], object]] = {"dense": dense}
+    counts = []
+    for n, rows in enumerate(settings.subset_rows):
         rows = min(rows, height)
         first = int(rng.integers(0, height - rows + 1))
         v = np.repeat(np.arange(first, first + rows), width)
         pixels = np.stack([v, np.tile(np.arange(width), rows)], axis=1).astype(np.int64)
         counts.append(len(pixels))
-        times.append(best_time(materialized(pixels), settings.repeats))
-    per_pixel = max((times[1] - times[0]) / max(counts[1] - counts[0], 1), 0.0)
-    fixed = max(times[0] - per_pixel * counts[0], 0.0)
-    whole = None
+        calls[f"band{n}"] = band(pixels)
     if settings.check_whole and kind == "set":
-        whole = best_time(
-            lambda: materialized_logit_map(
-                image, fs, classifier.theta, classifier.bias, energy=classifier.energy
-            ),
-            settings.repeats,
+        calls["whole"] = lambda: materialized_logit_map(
+            image, fs, classifier.theta, bias, energy=energy
         )
+    return _Job(label, kind, fs.dim, calls, (counts[0], counts[1]))
+
+
+def _points(job: _Job, best: dict[str, float], n_image: int) -> list[TimingPoint]:
+    """Dense point and extrapolated materialized point from a job's best times."""
+    (n1, n2), t1, t2 = job.band_pixels, best["band0"], best["band1"]
+    per_pixel = max((t2 - t1) / max(n2 - n1, 1), 0.0)
+    fixed = max(t1 - per_pixel * n1, 0.0)
     return [
+        TimingPoint(job.label, job.kind, "dense", job.dim, best["dense"], n_image, False),
         TimingPoint(
-            label, kind, "dense", fs.dim, best_time(dense, settings.dense_repeats), n_image, False
+            job.label, job.kind, "materialized", job.dim, fixed + per_pixel * n_image, n2,
+            True, best.get("whole"),
         ),
-        TimingPoint(
-            label, kind, "materialized", fs.dim, fixed + per_pixel * n_image, counts[1], True, whole
-        ),
-    ]
+    ]  # fmt: skip
 
 
 def timing_sweep(
@@ -218,32 +210,41 @@ def timing_sweep(
 ) -> list[TimingPoint]:
     """Figure 4's points: every named classifier and every sweep subset, both paths.
 
+    Every call is timed once per round and the rounds are repeated, keeping each call's
+    fastest time: a burst of load from other processes then spoils one round of many
+    points rather than every run of one point.
+
     Args:
         classifiers: Named ``vision.GraspClassifier`` objects (e.g. the trained five).
         settings: Timing settings.
-        rng: Random generator (test image, subsets, random sweep weights).
+        rng: Random generator (test image, row bands, sweep subsets and weights).
 
     Returns:
-        Timing points, named sets first.
+        Timing points (dense, then materialized, per classifier), named sets first.
     """
     import cv2
 
     from grasp_sim.vision import GraspClassifier
 
     image = timing_image(rng)
+    jobs = [_job(clf, image, settings, rng, name, "set") for name, clf in classifiers.items()]
+    for fs in sweep_feature_sets(settings, rng):
+        # Weights do not change the work done; small random ones keep logits finite.
+        clf = GraspClassifier(fs, rng.normal(scale=1e-3, size=fs.dim), 0.0)
+        jobs.append(_job(clf, image, settings, rng, fs.name, "sweep"))
+    best = [dict.fromkeys(job.calls, float("inf")) for job in jobs]
     previous = cv2.getNumThreads()
     cv2.setNumThreads(settings.threads)
     try:
-        points: list[TimingPoint] = []
-        for name, clf in classifiers.items():
-            points += time_classifier(clf, image, settings, rng, label=name, kind="set")
-        for fs in sweep_feature_sets(settings, rng):
-            # Weights do not change the work done; small random ones keep logits finite.
-            clf = GraspClassifier(fs, rng.normal(scale=1e-3, size=fs.dim), 0.0)
-            points += time_classifier(clf, image, settings, rng, label=fs.name, kind="sweep")
+        for round_ in range(max(settings.repeats, settings.dense_repeats)):
+            for job, times in zip(jobs, best, strict=True):
+                for key, call in job.calls.items():
+                    if round_ < (settings.dense_repeats if key == "dense" else settings.repeats):
+                        times[key] = min(times[key], best_time(call, 1))
     finally:
         cv2.setNumThreads(previous)
-    return points
+    n_image = image.shape[0] * image.shape[1]
+    return [p for job, times in zip(jobs, best, strict=True) for p in _points(job, times, n_image)]
 
 
 def path_fits(points: Sequence[TimingPoint]) -> dict[str, tuple[float, float, float]]:

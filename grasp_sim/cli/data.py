@@ -38,7 +38,7 @@ def register(commands, bench) -> None:
     p.set_defaults(func=_run_train)
 
     p = bench.add_parser("dataset", help="dataset rendering throughput (images/s)")
-    p.add_argument("--images", type=int, default=12, help="images rendered per measurement")
+    p.add_argument("--images", type=int, default=45, help="images rendered per measurement")
     p.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_run_bench_dataset)
@@ -173,32 +173,36 @@ def _run_bench_dataset(args: argparse.Namespace) -> int:
 
     from grasp_sim.dataset import generate
 
-    counts = [int(w) for w in args.workers.split(",")]
     rows = []
-    for workers in counts:
+    for workers in [int(w) for w in args.workers.split(",")]:
+        stamps: list[float] = []
+
+        def stamp(done: int, total: int, stamps: list[float] = stamps) -> None:
+            stamps.append(time.perf_counter())
+
         with tempfile.TemporaryDirectory(prefix="grasp-sim-bench-") as tmp:
             t0 = time.perf_counter()
-            generate(tmp, per_class=1, classes=None, seed=1000 + workers, workers=workers)
-            first = time.perf_counter() - t0  # 9 images: includes worker start-up
-            n = max(args.images, 1)
-            per_class = -(-n // 9)
-            t0 = time.perf_counter()
-            ds = generate(tmp + "/b", per_class=per_class, seed=2000 + workers, workers=workers)
+            per_class = -(-max(args.images, 2) // 9)
+            ds = generate(
+                tmp, per_class=per_class, seed=100 + workers, workers=workers, progress=stamp
+            )
             wall = time.perf_counter() - t0
-        rows.append(
-            {
-                "workers": workers,
-                "images": len(ds),
-                "wall_s": round(wall, 2),
-                "images_per_s": round(len(ds) / wall, 3),
-                "warmup_9_images_s": round(first, 2),
-            }
-        )
+        # stamps[0] is the start call; the steady rate excludes worker start-up.
+        steady = (len(stamps) - 2) / (stamps[-1] - stamps[1]) if len(stamps) > 2 else float("nan")
+        row = {
+            "workers": workers,
+            "images": len(ds),
+            "wall_s": round(wall, 2),
+            "images_per_s": round(len(ds) / wall, 2),
+            "steady_images_per_s": round(steady, 2),
+            "paper_estimate_min": round(13247 / steady / 60, 1),
+        }
+        rows.append(row)
         if not args.json:
-            r = rows[-1]
             print(
-                f"workers {workers}: {r['images']} images in {r['wall_s']} s = "
-                f"{r['images_per_s']} images/s (640x480, incl. worker start-up)"
+                f"workers {workers}: {row['images']} images (640x480) in {row['wall_s']} s = "
+                f"{row['images_per_s']} images/s ({row['steady_images_per_s']} after start-up); "
+                f"--paper (13,247 images) ~ {row['paper_estimate_min']} min"
             )
     if args.json:
         print(json.dumps(rows))

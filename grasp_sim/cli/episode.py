@@ -19,13 +19,18 @@ def register(commands, bench) -> None:
     )
     p.add_argument("--object", required=True, help="built-in object name or mesh path (OBJ/STL)")
     p.add_argument(
-        "--features", required=True, help="feature set (saxena, full, hyp1, hyp2, hyp12), "
-        "oracle or random"
+        "--features",
+        required=True,
+        help="feature set (saxena, full, hyp1, hyp2, hyp12), oracle or random",
     )
     p.add_argument("--seed", type=int, default=0, help="episode seed (pose, lighting, colours)")
     p.add_argument("--json", action="store_true", help="print the record as one JSON object")
-    p.add_argument("--video", type=Path, help="write an mp4 (or .gif) from the overview camera "
-                   "and a still of the left image with the map and the chosen point")
+    p.add_argument(
+        "--video",
+        type=Path,
+        help="write an mp4 (or .gif) from the overview camera "
+        "and a still of the left image with the map and the chosen point",
+    )
     p.add_argument("--grasp-region", help="how a mesh's grasp region is marked (top, all, z0:z1)")
     p.add_argument("--threshold", type=float, help="good-point probability (default 0.98)")
     p.set_defaults(func=_run_episode)
@@ -72,8 +77,8 @@ def _run_episode(args: argparse.Namespace) -> int:
         still = args.video.with_name(args.video.stem + "_still.png")
         if artifacts.left is not None:
             media.write_png(
-                still, media.overlay_map(artifacts.left, artifacts.prob, artifacts.good,
-                                         artifacts.pixel)
+                still,
+                media.overlay_map(artifacts.left, artifacts.prob, artifacts.good, artifacts.pixel),
             )
             d["still"] = str(still)
         if artifacts.frames:
@@ -89,8 +94,9 @@ def _run_episode(args: argparse.Namespace) -> int:
         if isinstance(value, float):
             value = f"{value:.4f}"
         elif isinstance(value, list):
-            value = "[" + ", ".join(f"{x:.4f}" if isinstance(x, float) else str(x)
-                                    for x in value) + "]"
+            value = (
+                "[" + ", ".join(f"{x:.4f}" if isinstance(x, float) else str(x) for x in value) + "]"
+            )
         print(f"  {key}: {value}")
     print("  timings: " + ", ".join(f"{k} {v:.3f}" for k, v in d["timings"].items()))
     for key in ("still", "video"):

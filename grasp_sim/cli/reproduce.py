@@ -61,8 +61,11 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     ):
         value = getattr(args, flag)
         if value is not None:
-            if value < 1:
-                raise GraspSimError(f"--{flag.replace('_', '-')} must be at least 1, got {value}")
+            least = 2 if flag == "per_class" else 1  # one to train on, one to hold out
+            if value < least:
+                raise GraspSimError(
+                    f"--{flag.replace('_', '-')} must be at least {least}, got {value}"
+                )
             changes[key] = value
     if args.workers < 1:
         raise GraspSimError(f"--workers must be at least 1, got {args.workers}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 DEFAULT_FEATURES = "hyp12"  # the paper's recommended set (both hypotheses, 54 features)
@@ -159,6 +160,7 @@ def _run_bench_classify(args: argparse.Namespace) -> int:
     fit_pixels = DEFAULT_FIT_PIXELS if args.fit_pixels is None else args.fit_pixels
     if fit_pixels < 0:
         raise GraspSimError(f"--fit-pixels must be >= 0, got {fit_pixels}")
+    load_before = os.getloadavg()[0]
     timings = bench_classify(
         names,
         repeats=args.repeats,
@@ -168,6 +170,9 @@ def _run_bench_classify(args: argparse.Namespace) -> int:
     report = {
         "image": list(BENCH_SIZE),
         "threads": 1,
+        # A busy machine inflates wall-clock medians; the load and the CPU-time medians
+        # (dense_cpu_ms, materialized_cpu_ms) say how much.
+        "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "fit_pixels": fit_pixels,
         "repeats": args.repeats,
         "materialized_repeats": args.materialized_repeats,
@@ -180,13 +185,14 @@ def _run_bench_classify(args: argparse.Namespace) -> int:
     print(
         f"classification of one {width}x{height} image, 1 thread, medians "
         f"({args.repeats} dense / {args.materialized_repeats} materialized runs); "
-        f"fit on {fit_pixels} synthetic pixels"
+        f"fit on {fit_pixels} synthetic pixels; load average {report['load_average']}"
     )
-    header = ("features", "dim", "dense ms", "materialized ms", "speedup", "fit s")
-    print("{:8s} {:>4s} {:>9s} {:>16s} {:>8s} {:>7s}".format(*header))
+    header = ("features", "dim", "dense ms", "(cpu ms)", "materialized ms", "speedup", "fit s")
+    print("{:8s} {:>4s} {:>9s} {:>9s} {:>16s} {:>8s} {:>7s}".format(*header))
     for t in timings:
+        fit_s = "-" if t.fit_s is None else f"{t.fit_s:.2f}"
         print(
-            f"{t.features:8s} {t.dim:4d} {t.dense_ms:9.2f} {t.materialized_ms:16.1f} "
-            f"{t.speedup:7.1f}x {'-' if t.fit_s is None else f'{t.fit_s:.2f}':>7s}"
+            f"{t.features:8s} {t.dim:4d} {t.dense_ms:9.2f} {t.dense_cpu_ms:9.2f} "
+            f"{t.materialized_ms:16.1f} {t.speedup:7.1f}x {fit_s:>7s}"
         )
     return 0

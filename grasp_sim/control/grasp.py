@@ -15,10 +15,12 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from grasp_sim.planning.approach import DEFAULT_APPROACH, ApproachSettings, grasp_poses
-from grasp_sim.planning.ik import DEFAULT_IK, IKSettings, solve_ik
+from grasp_sim.control.runner import ArmRunner, SimUnstable, hold, line, smooth
+from grasp_sim.planning.approach import DEFAULT_APPROACH, ApproachSettings
+from grasp_sim.planning.ik import DEFAULT_IK, IKSettings
+from grasp_sim.planning.plan import GraspPlan, plan_grasp
 from grasp_sim.world import hand, layout
-from grasp_sim.world.robot import HOME_QPOS, RobotHandles, RobotNames
+from grasp_sim.world.robot import RobotHandles, RobotNames
 
 FAILURES = ("ik_unreachable", "missed", "dropped", "sim_unstable")
 
@@ -41,6 +43,10 @@ class GraspSettings:
             ``sim_unstable`` (nothing in a table-top grasp moves at 10 m/s; an object
             shot out of a deep contact does).
         max_angular_speed: Likewise for any rotational speed [rad/s].
+        regrasp_from_above: For a grasp from above (a flat object): when a finger comes
+            down on the object during the approach, or after closing the object is not
+            between F1 and F2 (too long to span that way), open, back off and try once
+            more with the hand turned a quarter turn.
         joint_noise_rad: Standard deviation of Gaussian noise on the commanded joint
             targets [rad], drawn from the caller's rng (0 = exact).
         ik: IK solver settings.
@@ -58,6 +64,7 @@ class GraspSettings:
     control_every: int = 5
     max_linear_speed: float = 10.0
     max_angular_speed: float = 200.0
+    regrasp_from_above: bool = True
     joint_noise_rad: float = 0.0
     ik: IKSettings = DEFAULT_IK
     approach: ApproachSettings = DEFAULT_APPROACH
@@ -79,8 +86,10 @@ class GraspResult:
         ik_pos_err_m: Largest tool position error of the IK solutions used [m] (of the
             failing one for ``ik_unreachable``).
         sim_s: Wall time spent, IK and simulation together [s].
+        ik_s: Wall time of the IK part of ``sim_s`` [s].
         sim_time_s: Simulated time [s].
         frames: Number of times the frame callback was called.
+        attempts: Approaches made: 2 when a grasp from above was retried turned.
         q_grasp: (7,) joint angles of the grasp pose (empty if IK failed).
     """
 
@@ -90,15 +99,11 @@ class GraspResult:
     touching: bool
     ik_pos_err_m: float
     sim_s: float
+    ik_s: float = 0.0
     sim_time_s: float = 0.0
     frames: int = 0
+    attempts: int = 1
     q_grasp: np.ndarray = field(default_factory=lambda: np.zeros(0))
-
-
-def min_jerk(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    """Minimum-jerk interpolation between q0 and q1 at phase s in [0, 1]."""
-    s = float(np.clip(s, 0.0, 1.0))
-    return q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
 
 
 def lowest_z(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> float:
@@ -124,112 +129,19 @@ def lowest_z(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> float:
     return z
 
 
-class _Unstable(Exception):
-    """The simulation blew up (warning, NaN or runaway speed)."""
-
-
-class _Runner:
-    """Steps the scene with arm and hand targets, watching for instability."""
-
-    def __init__(self, model, data, h, settings, rng, on_frame, frame_every):
-        self.model, self.data, self.h, self.s = model, data, h, settings
-        self.rng, self.on_frame, self.frame_every = rng, on_frame, frame_every
-        self.dt = model.opt.timestep * settings.control_every
-        self.warnings0 = data.warning.number.copy()
-        # Velocity feed-forward: a position servo kp (q* - q) - kv qdot lags a moving target
-        # by kv/kp * qdot*; commanding q* + kv/kp * qdot* turns it into a PD tracker.
-        kp = model.actuator_gainprm[h.arm_act, 0]
-        kv = -model.actuator_biasprm[h.arm_act, 2]
-        self.lead = kv / kp
-        self.linear = np.zeros(model.nv, dtype=bool)
-        for j in range(model.njnt):
-            adr = model.jnt_dofadr[j]
-            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
-                self.linear[adr : adr + 3] = True
-            elif model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
-                self.linear[adr] = True
-        self.frames = 0
-        self.steps = 0
-
-    def run(
-        self, duration: float, arm: Callable[[float], np.ndarray], close, spread: float
-    ) -> None:
-        """Runs ``duration`` seconds; arm(s) gives the arm target at phase s in [0, 1]."""
-        n = max(1, int(round(duration / self.dt)))
-        d = self.data
-        d.ctrl[self.h.hand_act] = hand.hand_ctrl(close, spread)
-        for i in range(n):
-            s = (i + 1) / n
-            qd = (arm(min(1.0, s + 0.5 / n)) - arm(s - 0.5 / n)) * n / duration
-            q = arm(s) + self.lead * qd
-            if self.s.joint_noise_rad > 0:
-                q = q + self.rng.normal(0.0, self.s.joint_noise_rad, q.shape)
-            d.ctrl[self.h.arm_act] = q
-            mujoco.mj_step(self.model, d, nstep=self.s.control_every)
-            self.steps += self.s.control_every
-            self._check()
-            if self.on_frame is not None and self.steps % self.frame_every < self.s.control_every:
-                self.on_frame(d)
-                self.frames += 1
-
-    def _check(self) -> None:
-        d = self.data
-        if np.any(d.warning.number != self.warnings0):
-            raise _Unstable("MuJoCo warning")
-        speed = np.abs(d.qvel)
-        if not np.all(np.isfinite(speed)):
-            raise _Unstable("NaN")
-        if np.any(speed[self.linear] > self.s.max_linear_speed) or np.any(
-            speed[~self.linear] > self.s.max_angular_speed
-        ):
-            raise _Unstable("runaway speed")
-
-
 def _resolve_body(model: mujoco.MjModel, body: int | str) -> int:
     return model.body(body).id if isinstance(body, str) else int(body)
 
 
-@dataclass(frozen=True)
-class GraspPlan:
-    """Joint waypoints of a grasp: pre-grasp, straight approach (ending at the grasp), lift.
-
-    Attributes:
-        waypoints: (7,) joint vectors [rad]; empty where IK failed.
-        spread: F1/F2 spread to hold throughout [rad].
-        preshape: (3,) finger closure (0..1) held during the move and the approach.
-        ik_pos_err_m: Largest IK position error among the solves [m].
-        reachable: Every solve converged.
-    """
-
-    waypoints: tuple[np.ndarray, ...]
-    spread: float
-    preshape: tuple[float, float, float]
-    ik_pos_err_m: float
-    reachable: bool
-
-
-def plan_grasp(target_world: np.ndarray, settings: GraspSettings = DEFAULT_GRASP) -> GraspPlan:
-    """IK for the pre-grasp, the points of the straight approach, and the lift."""
-    poses = grasp_poses(target_world, settings.approach)
-    targets = []
-    for k in range(settings.approach_waypoints + 1):
-        T = poses.pregrasp.copy()
-        T[:3, 3] += (poses.grasp[:3, 3] - poses.pregrasp[:3, 3]) * k / settings.approach_waypoints
-        targets.append(T)
-    lift = poses.grasp.copy()
-    lift[:3, 3] += [0.0, 0.0, settings.lift_m]
-    targets.append(lift)
-    # Seed from home, the pose the arm starts in (and the grasp family it was chosen next
-    # to); each later point from the previous solution, so the path stays on one branch.
-    q, worst, waypoints = HOME_QPOS, 0.0, []
-    for T in targets:
-        r = solve_ik(T, q, settings.ik)
-        worst = max(worst, r.pos_err_m)
-        if not r.converged:
-            return GraspPlan((), poses.spread, poses.preshape, worst, False)
-        q = r.q
-        waypoints.append(q)
-    return GraspPlan(tuple(waypoints), poses.spread, poses.preshape, worst, True)
+def _plan(target_world: np.ndarray, settings: GraspSettings, **kw) -> GraspPlan:
+    return plan_grasp(
+        target_world,
+        approach=settings.approach,
+        ik=settings.ik,
+        lift_m=settings.lift_m,
+        approach_points=settings.approach_waypoints,
+        **kw,
+    )
 
 
 def execute_grasp(
@@ -276,13 +188,20 @@ def execute_grasp(
         GraspResult.
     """
     t0 = time.perf_counter()
+    target_world = np.asarray(target_world, dtype=float)
+    if target_world.shape != (3,) or not np.all(np.isfinite(target_world)):
+        raise ValueError(f"target_world must be a finite (3,) point, got {target_world!r}")
+    names = names or RobotNames()
     h = RobotHandles.from_model(model, names)
     body = _resolve_body(model, object_body)
-    q_start = data.qpos[h.qpos].copy()
-    plan = plan_grasp(target_world, settings)
-    ik_err, ok, waypoints = plan.ik_pos_err_m, plan.reachable, plan.waypoints
+    finger = {
+        f: [model.body(names.name(b)).id for b in links] for f, links in hand.FINGER_BODIES.items()
+    }
+    plan = _plan(target_world, settings)
+    ik_s = time.perf_counter() - t0
+    ik_err = plan.ik_pos_err_m
 
-    def result(failure: str | None, touching: bool, lift: float, sim_time: float, frames: int):
+    def result(failure: str | None, touching: bool, lift: float) -> GraspResult:
         return GraspResult(
             success=failure is None,
             failure=failure,
@@ -290,45 +209,81 @@ def execute_grasp(
             touching=touching,
             ik_pos_err_m=ik_err,
             sim_s=time.perf_counter() - t0,
-            sim_time_s=sim_time,
-            frames=frames,
-            q_grasp=waypoints[-2] if ok else np.zeros(0),
+            ik_s=ik_s,
+            sim_time_s=data.time - sim0,
+            frames=runner.frames if runner else 0,
+            attempts=attempts,
+            q_grasp=plan.grasp if plan.reachable else np.zeros(0),
         )
 
-    if not ok:
-        return result("ik_unreachable", False, 0.0, 0.0, 0)
+    sim0, runner, attempts = data.time, None, 1
+    if not plan.reachable:
+        return result("ik_unreachable", False, 0.0)
 
     z0 = lowest_z(model, data, body)
     table = layout.TABLE_TOP_Z
-    sim0 = data.time
-    runner = _Runner(model, data, h, settings, rng, on_frame, frame_every)
+    runner = ArmRunner(
+        model,
+        data,
+        h,
+        control_every=settings.control_every,
+        max_linear_speed=settings.max_linear_speed,
+        max_angular_speed=settings.max_angular_speed,
+        joint_noise_rad=settings.joint_noise_rad,
+        rng=rng,
+        on_frame=on_frame,
+        frame_every=frame_every,
+    )
 
     def held() -> tuple[bool, bool]:
         touching = hand.body_contacts(model, data, h.hand_bodies, body) > 0
         high = lowest_z(model, data, body) - table >= settings.success_height_m
         return touching and high, touching
 
-    def segment(qa: np.ndarray, qb: np.ndarray) -> Callable[[float], np.ndarray]:
-        return lambda s: min_jerk(qa, qb, s)
+    def touches(f: str) -> bool:
+        return hand.body_contacts(model, data, finger[f], body) > 0
 
-    pre, *approach, lift_q = waypoints
-    grasp_q = approach[-1]
-    try:
-        runner.run(settings.move_s, segment(q_start, pre), close=plan.preshape, spread=plan.spread)
-        per = settings.approach_s / len(approach)
-        qa = pre
-        for qb in approach:
+    def reach_and_close(p: GraspPlan, q_from: np.ndarray, careful: bool = False) -> bool:
+        """Joint move to the pre-grasp, straight approach, close fully.
+
+        With ``careful`` the approach stops (and False is returned, hand still open) as soon
+        as a finger touches the object: from above that means a finger came down on it.
+        """
+        runner.run(settings.move_s, smooth(q_from, p.pregrasp), p.preshape, p.spread)
+        stop = (lambda: touches("f1") or touches("f2") or touches("f3")) if careful else None
+        qa = p.pregrasp
+        for qb in p.approach:
             # Linear in joint space between close IK points: a straight line in space.
-            line = lambda s, qa=qa, qb=qb: qa + (qb - qa) * s  # noqa: E731
-            runner.run(per, line, close=plan.preshape, spread=plan.spread)
+            step = settings.approach_s / len(p.approach)
+            if not runner.run(step, line(qa, qb), p.preshape, p.spread, stop):
+                return False
             qa = qb
-        runner.run(settings.close_s, lambda s: grasp_q, close=1.0, spread=plan.spread)
-        runner.run(settings.lift_s, segment(grasp_q, lift_q), close=1.0, spread=plan.spread)
+        runner.run(settings.close_s, hold(p.grasp), 1.0, p.spread)
+        return True
+
+    try:
+        careful = plan.from_above and settings.regrasp_from_above
+        closed = reach_and_close(plan, data.qpos[h.qpos].copy(), careful)
+        if careful and not (closed and touches("f1") and touches("f2")):
+            # The object is not between F1 and F2 (too long that way): back off and try
+            # once more with the hand turned a quarter turn.
+            t_ik = time.perf_counter()
+            turned = _plan(target_world, settings, turn=True, seed=plan.pregrasp)
+            ik_s += time.perf_counter() - t_ik
+            if turned.reachable:
+                ik_err = max(ik_err, turned.ik_pos_err_m)
+                here = data.qpos[h.qpos].copy()
+                runner.run(settings.close_s / 2, hold(here), 0.0, plan.spread)
+                runner.run(settings.approach_s, line(here, plan.pregrasp), 0.0, plan.spread)
+                reach_and_close(turned, plan.pregrasp)
+                plan, attempts = turned, 2
+            elif not closed:
+                reach_and_close(plan, data.qpos[h.qpos].copy())
+        runner.run(settings.lift_s, smooth(plan.grasp, plan.lift), 1.0, plan.spread)
         lifted, _ = held()
-        runner.run(settings.hold_s, lambda s: lift_q, close=1.0, spread=plan.spread)
-    except _Unstable:
-        return result("sim_unstable", False, 0.0, data.time - sim0, runner.frames)
+        runner.run(settings.hold_s, hold(plan.lift), 1.0, plan.spread)
+    except SimUnstable:
+        return result("sim_unstable", False, 0.0)
     ok_end, touching = held()
-    lift = lowest_z(model, data, body) - z0
     failure = None if ok_end else ("dropped" if lifted else "missed")
-    return result(failure, touching, lift, data.time - sim0, runner.frames)
+    return result(failure, touching, lowest_z(model, data, body) - z0)

@@ -185,7 +185,7 @@ def plot_success(summary: Summary, path: Path) -> None:
     n_fs = len(summary.features)
     width = 0.8 / n_fs
     x = np.arange(len(groups))
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(groups) * max(1, n_fs) / 3), 4.0))
+    fig, ax = plt.subplots(figsize=(min(12.0, max(6.0, 2.0 + 0.25 * len(groups) * n_fs)), 4.5))
     for i, fs in enumerate(summary.features):
         tallies = [summary.overall[fs] if g == ALL else summary.cells[g, fs] for g in groups]
         rate = np.array([t.rate for t in tallies], dtype=float)

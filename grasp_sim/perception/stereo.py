@@ -60,6 +60,10 @@ class StereoSettings:
         min_texture: Smallest grey-level standard deviation in a matching block [0-255];
             SGBM (unlike BM) has no texture threshold and returns confident nonsense on
             blank regions, so blocks flatter than this get no disparity.
+        snap_to_near_px: 0 triangulates the pixel's own surface. r > 0 takes the nearest
+            surface within r pixels instead: a grasp map is blurred by its filters' support
+            (a few px past an object's silhouette), so a chosen pixel just off the object
+            gets the object's depth, not the table's behind it [px].
     """
 
     min_disparity: int = 16
@@ -74,6 +78,7 @@ class StereoSettings:
     min_valid: int = 5
     surface_tol_px: float = 1.5
     min_texture: float = 2.0
+    snap_to_near_px: int = 0
 
 
 DEFAULT_SETTINGS = StereoSettings()
@@ -248,14 +253,16 @@ def rectified_pixel(rig: CalibratedRig, uv: tuple[float, float]) -> tuple[float,
 
 
 def _pool(values: np.ndarray, centre: float, settings: StereoSettings) -> np.ndarray:
-    """The neighbourhood disparities on the same surface as the pixel itself."""
+    """The neighbourhood disparities on the same surface as the pixel itself (or, with
+    ``snap_to_near_px``, on the nearest surface around it)."""
     valid = values[np.isfinite(values)]
     if valid.size < settings.min_valid:
         return valid[:0]
-    # Reference surface: the pixel's own disparity, or, where it has none, the nearest
-    # surface around it (a high percentile: a silhouette pixel belongs to the object in
-    # front, never to what is behind it).
-    ref = centre if np.isfinite(centre) else float(np.percentile(valid, 90))
+    # Reference surface: the pixel's own disparity, or, where it has none (or snapping is
+    # on), the nearest surface around it (a high percentile: a silhouette pixel belongs to
+    # the object in front, never to what is behind it).
+    near = float(np.percentile(valid, 90))
+    ref = centre if np.isfinite(centre) and not settings.snap_to_near_px else near
     return valid[np.abs(valid - ref) <= settings.surface_tol_px]
 
 
@@ -285,10 +292,10 @@ def triangulate(
     row, col = int(round(v_r)), int(round(u_r))
     if not (0 <= row < rig.height and 0 <= col < rig.width):
         return None
-    h = max(settings.band_half_rows, settings.window)
+    half = max(settings.window // 2, settings.snap_to_near_px)
+    h = max(settings.band_half_rows, half + 1)
     r0, r1 = max(0, row - h), min(rig.height, row + h + 1)
     disparity = _match_rows(gl, gr, rect, slice(r0, r1), settings)
-    half = settings.window // 2
     rr = row - r0
     patch = disparity[max(0, rr - half) : rr + half + 1, max(0, col - half) : col + half + 1]
     pooled = _pool(patch.ravel(), float(disparity[rr, col]), settings)

@@ -10,7 +10,9 @@ The palm faces +y (tool z = +y) and the fingers close in the horizontal plane. T
   down on it from above: takes boxes across their diagonal and mugs with their handle.
 
 A point too low for the palm to pass above the table (a flat object) is taken from
-above instead, the palm facing down and the fingertips just above the table.
+above instead, the palm facing down and the fingertips just above the table; the pinch
+then closes across y, and the executor turns the hand a quarter turn for a second try
+when the object does not fit that way (``control.grasp``).
 """
 
 from __future__ import annotations
@@ -52,8 +54,10 @@ class ApproachSettings:
         low_object_m: Target points lower than this above the table are grasped from
             above (the palm cannot get low enough from the side).
         top_offset_m: (dx, dy) from the target to the grasp centre for a grasp from
-            above [m]: the upper-rightmost point of a flat object is its far right corner,
-            so its middle lies behind (-x) and left (+y) of it.
+            above [m]. The upper-rightmost point of a flat object's region lies on its
+            near (-x) or right (-y) upper edge, so its middle is further away (+x) and to
+            the left (+y); (0.015, 0.03) was the best of a small grid on the eraser
+            (oracle point, 20 seeds, 84 and 140 mm long).
         top_clearance_m: Height of the open fingertips above the table top for a grasp
             from above [m].
     """
@@ -64,7 +68,7 @@ class ApproachSettings:
     drop_m: float = 0.03
     min_height_m: float = 0.045
     low_object_m: float = 0.05
-    top_offset_m: tuple[float, float] = (-0.02, 0.015)
+    top_offset_m: tuple[float, float] = (0.015, 0.03)
     top_clearance_m: float = 0.006
 
     def __post_init__(self) -> None:
@@ -90,8 +94,11 @@ def approach_rotation(grip: str = "pinch", from_above: bool = False) -> np.ndarr
     """Tool orientation (3, 3) in the world: columns are the tool's x, y, z axes.
 
     Tool z (out of the palm) is world +y, or -z from above; the thumb F3 lies on the tool's
-    -x side: on the far side (+x) of the object for "power", on top for "pinch".
+    -x side: on the far side (+x) of the object for "power", on top for "pinch" (from
+    above: on the far side, F1 and F2 facing each other across y).
     """
+    if from_above and grip == "pinch":
+        return np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]).T
     z = np.array([0.0, 1.0, 0.0])
     x = np.array([-1.0, 0.0, 0.0]) if grip == "power" else np.array([0.0, 0.0, -1.0])
     R = np.column_stack([x, np.cross(z, x), z])
@@ -101,7 +108,7 @@ def approach_rotation(grip: str = "pinch", from_above: bool = False) -> np.ndarr
 
 
 def grasp_poses(
-    target_world: np.ndarray, settings: ApproachSettings = DEFAULT_APPROACH
+    target_world: np.ndarray, settings: ApproachSettings = DEFAULT_APPROACH, turn: bool = False
 ) -> GraspPoses:
     """Pre-grasp and grasp poses for a grasp point on the object's right-hand surface.
 
@@ -109,6 +116,9 @@ def grasp_poses(
         target_world: (3,) grasp point [m], world frame (a point on the object surface
             facing -y, e.g. the triangulated upper-rightmost good pixel).
         settings: Grip and offsets.
+        turn: For a grasp from above, turn the hand a quarter turn about the vertical (the
+            fingers then close across x): the second try on a flat object too long to
+            span across y. No effect on a grasp from the side.
 
     Returns:
         GraspPoses, tool frame in the world.
@@ -118,6 +128,8 @@ def grasp_poses(
     from_above = p[2] - layout.TABLE_TOP_Z < s.low_object_m
     grip = s.grip
     R = approach_rotation(grip, from_above)
+    if from_above and turn:
+        R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]) @ R
     if from_above:
         centre = p + [*s.top_offset_m, 0.0]
         centre[2] = layout.TABLE_TOP_Z + s.top_clearance_m + FINGERTIP_REACH_M

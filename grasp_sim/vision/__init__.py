@@ -6,13 +6,8 @@ Pure numpy / OpenCV / scikit-learn; never imports MuJoCo.
 from grasp_sim.vision.classifier import (
     MODEL_FORMAT_VERSION,
     GraspClassifier,
-    fingerprint,
-    fit,
-    good_points,
     load_model,
     model_path,
-    sample_pixels,
-    top_k,
 )
 from grasp_sim.vision.dense import dense_logit_map
 from grasp_sim.vision.features import (
@@ -38,7 +33,9 @@ from grasp_sim.vision.filters import (
     get_energy,
     get_filter,
 )
+from grasp_sim.vision.fitting import RIDGE, fingerprint, fit, sample_pixels
 from grasp_sim.vision.image import check_image
+from grasp_sim.vision.points import good_points, top_k
 
 __all__ = [
     "DEFAULT_ENERGY",
@@ -49,6 +46,7 @@ __all__ = [
     "GROUPS",
     "MODEL_FORMAT_VERSION",
     "PAPER_FILTERS",
+    "RIDGE",
     "SAXENA_FILTERS",
     "Energy",
     "FeatureSet",

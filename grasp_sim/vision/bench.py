@@ -15,10 +15,10 @@ from functools import partial
 import cv2
 import numpy as np
 
-from grasp_sim.vision.classifier import fit, sample_pixels
 from grasp_sim.vision.dense import dense_logit_map
 from grasp_sim.vision.features import FEATURE_SETS, get_feature_set, materialize
 from grasp_sim.vision.features import materialized_logit_map as _materialized
+from grasp_sim.vision.fitting import fit, sample_pixels
 
 BENCH_SIZE = (640, 480)  # (width, height) of the benchmark image [px]
 DEFAULT_FIT_PIXELS = 100_000
@@ -31,7 +31,9 @@ class ClassifyTiming:
     features: str
     dim: int
     dense_ms: float
+    dense_cpu_ms: float  # CPU time of this thread: less disturbed by a busy machine
     materialized_ms: float
+    materialized_cpu_ms: float
     speedup: float
     fit_s: float | None  # None when fitting was skipped
 
@@ -70,13 +72,15 @@ def synthetic_scene(
     return image, mask.astype(bool)
 
 
-def _median_s(run: Callable[[], object], repeats: int) -> float:
-    times = []
+def _median_s(run: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """Median wall-clock and thread-CPU seconds of ``repeats`` calls."""
+    wall, cpu = [], []
     for _ in range(max(1, repeats)):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         run()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
+        cpu.append(time.thread_time() - start_cpu)
+        wall.append(time.perf_counter() - start)
+    return float(np.median(wall)), float(np.median(cpu))
 
 
 def fit_sample(
@@ -113,6 +117,7 @@ def bench_classify(
     Returns:
         One timing per feature set, in the given order.
     """
+    import sklearn.linear_model  # noqa: F401  (imported here so its import is not timed)
     from threadpoolctl import threadpool_limits
 
     previous = cv2.getNumThreads()
@@ -126,8 +131,12 @@ def bench_classify(
                 image, _ = synthetic_scene(rng)
                 theta = rng.normal(size=fs.dim) / np.sqrt(fs.dim)
                 dense_logit_map(image, fs, theta, 0.0)  # warm caches and allocations
-                dense = _median_s(partial(dense_logit_map, image, fs, theta, 0.0), repeats)
-                mat = _median_s(partial(_materialized, image, fs, theta, 0.0), materialized_repeats)
+                dense, dense_cpu = _median_s(
+                    partial(dense_logit_map, image, fs, theta, 0.0), repeats
+                )
+                mat, mat_cpu = _median_s(
+                    partial(_materialized, image, fs, theta, 0.0), materialized_repeats
+                )
                 fit_s = None
                 if fit_pixels > 0:
                     x, y = fit_sample(fs.name, fit_pixels, rng)
@@ -140,7 +149,9 @@ def bench_classify(
                         features=fs.name,
                         dim=fs.dim,
                         dense_ms=round(dense * 1e3, 3),
+                        dense_cpu_ms=round(dense_cpu * 1e3, 3),
                         materialized_ms=round(mat * 1e3, 1),
+                        materialized_cpu_ms=round(mat_cpu * 1e3, 1),
                         speedup=round(mat / dense, 1),
                         fit_s=fit_s,
                     )

@@ -5,9 +5,12 @@ map is ``bias + sum_f corr(E_f, Theta_f)``: each energy map correlated (cv2.filt
 filter's window of weights. The scale features of ``saxena`` add ``sum_f theta[l, f] E^l_f``
 computed at low resolution and read at (v >> l, u >> l).
 
-Speed: the image is swept in strips of rows so that a strip's response, energy and
-correlation buffers stay in cache; every buffer is reused; the energy is taken in place and
-the correlations accumulate into the output. Numbers: ``grasp-sim bench classify``.
+Speed (numbers: ``grasp-sim bench classify``): the image is swept in strips of rows so that
+a strip's response, energy and correlation buffers stay in cache; the buffers live in a
+per-thread workspace reused across images; separable kernels run as two 1-D passes; each
+left-right mirror pair of Nevatia-Babu masks comes from its symmetric and antisymmetric parts
+(fewer taps); energies are taken in place and the correlations accumulate into the output.
+About 60% of the time is the window correlations (F x window^2 multiply-adds a pixel).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from grasp_sim.vision.filters import DEFAULT_ENERGY, Energy, get_energy
 from grasp_sim.vision.image import to_unit
 
 # Pixels per strip: its few float32 buffers then fit in a core's L2 cache (measured on
-# 640x480: 120-row strips beat whole-image passes by about 25%).
+# 640x480: 124-row strips beat whole-image passes by 5-25%, noisy; 2 MB L2 per core).
 _STRIP_PIXELS = 80_000
 
 
@@ -92,15 +95,44 @@ def _add_scale_logits(
     for i, (level, planes) in enumerate(planes_by_level.items()):
         weights = theta[start + i * n_filters : start + (i + 1) * n_filters]
         shape = planes["Y"].shape
-        low = np.zeros((shape[0] - 2 * pad, shape[1] - 2 * pad), dtype=np.float32)
+        low_h, low_w = shape[0] - 2 * pad, shape[1] - 2 * pad
+        low = np.zeros((low_h, low_w), dtype=np.float32)
         buf = np.empty(shape, dtype=np.float32)
         for filt, weight in zip(fs.bank, weights, strict=True):
             filter_energy(planes[filt.channel], filt, energy, out=buf)
-            cv2.scaleAdd(buf[pad:-pad, pad:-pad], float(weight), low, dst=low)
+            cv2.scaleAdd(buf[pad : pad + low_h, pad : pad + low_w], float(weight), low, dst=low)
         # Nearest-neighbour upscaling by exactly 2**l maps output (v, u) to (v >> l, u >> l).
         factor = 1 << level
         up = cv2.resize(low, None, fx=factor, fy=factor, interpolation=cv2.INTER_NEAREST)
         cv2.add(out, up[:height, :width], dst=out)
+
+
+def _trim(kernel: np.ndarray) -> np.ndarray:
+    """Drops all-zero outer row pairs and column pairs (same centre, fewer taps)."""
+    while kernel.shape[0] > 1 and not kernel[[0, -1]].any():
+        kernel = kernel[1:-1]
+    while kernel.shape[1] > 1 and not kernel[:, [0, -1]].any():
+        kernel = kernel[:, 1:-1]
+    return np.ascontiguousarray(kernel)
+
+
+def _mirror_pairs(fs: FeatureSet) -> dict[int, int]:
+    """Filters of ``fs`` whose kernel is another's left-right mirror: {first: second}.
+
+    For such a pair (nb30/nb150, nb60/nb120) both responses come from the column-symmetric
+    part S and the antisymmetric part A, ``S + A`` and ``S - A``; one of the two has zero
+    outer rows or columns, so the pair costs fewer taps than two full 5x5 masks.
+    """
+    bank, pairs, taken = fs.bank, {}, set()
+    for i, a in enumerate(bank):
+        for j in range(i + 1, len(bank)):
+            b = bank[j]
+            if i in taken or j in taken or a.channel != b.channel or a.separable is not None:
+                continue
+            if a.size == b.size and np.array_equal(b.kernel, a.kernel[:, ::-1]):
+                pairs[i] = j
+                taken |= {i, j}
+    return pairs
 
 
 class _Workspace:
@@ -119,7 +151,7 @@ class _Workspace:
         self.corr = np.empty((self.strip + 2 * r, self.wide), dtype=np.float32)
         radii = sorted({f.radius for f in fs.bank})
         self.responses = {
-            rf: np.empty((self.strip + 2 * (r + rf), self.wide + 2 * rf), dtype=np.float32)
+            rf: np.empty((3, self.strip + 2 * (r + rf), self.wide + 2 * rf), dtype=np.float32)
             for rf in radii
         }
         n_channels = 3 if fs.uses_color else 1
@@ -128,12 +160,21 @@ class _Workspace:
             name: np.empty((height + 2 * pad, width + 2 * pad), dtype=np.float32)
             for name in ("Y", "Cb", "Cr")[:n_channels]
         }
-        # Per filter: its plane, radius, first row/column read (planes are extended by
-        # rk + r; a filter of radius rf reads only rf + r of that) and its kernel(s).
-        self.plan = [
-            (self.planes[f.channel], f.radius, rk - f.radius, f.kernel, f.separable)
-            for f in fs.bank
-        ]
+        # Steps: (filter indices, plane, radius, first row/column read, kernels). Planes are
+        # extended by rk + r; a filter of radius rf reads only rf + r of that.
+        pairs = _mirror_pairs(fs)
+        self.plan = []
+        for i, f in enumerate(fs.bank):
+            if i in pairs.values():
+                continue
+            step = (self.planes[f.channel], f.radius, rk - f.radius)
+            if i in pairs:
+                j = pairs[i]
+                sym = _trim((f.kernel + fs.bank[j].kernel) / 2)
+                anti = _trim((f.kernel - fs.bank[j].kernel) / 2)
+                self.plan.append(((i, j), *step, (sym.astype(np.float32), anti.astype(np.float32))))
+            else:
+                self.plan.append(((i,), *step, (f.kernel, f.separable)))
 
     def extend(self, channels: np.ndarray) -> None:
         """Fills the extended [0, 1] planes from the 8-bit channels (H, W, C)."""
@@ -170,29 +211,60 @@ class _Workspace:
         self.extend(channels)
         r, wide, width = self.r, self.wide, self.width
         squared = energy is Energy.SQUARED
+        # With squared energy a mirror pair needs no S + A and S - A maps:
+        # Ta (S + A)^2 + Tb (S - A)^2 = (Ta + Tb)(S^2 + A^2) + 2 (Ta - Tb) S A.
+        pair_kernels = {
+            step[0]: (
+                kernels[step[0][0]] + kernels[step[0][1]],
+                2.0 * (kernels[step[0][0]] - kernels[step[0][1]]),
+            )
+            for step in self.plan
+            if len(step[0]) == 2
+        }
         for top in range(0, self.height, self.strip):
             rows = min(self.strip, self.height - top)
             acc = out[top : top + rows]
             c = self.corr[: rows + 2 * r]
-            for i, (plane, rf, lo, kernel, separable) in enumerate(self.plan):
+            first = True
+            for indices, plane, rf, lo, (k1, k2) in self.plan:
                 span = rows + 2 * (r + rf)
                 src = plane[top + lo : top + lo + span, lo : lo + wide + 2 * rf]
-                buf = self.responses[rf][:span]
-                if separable is None:
-                    cv2.filter2D(src, cv2.CV_32F, kernel, dst=buf)
+                bufs = self.responses[rf][:, :span]
+                if len(indices) == 2:  # mirror pair from its parts S and A
+                    cv2.filter2D(src, cv2.CV_32F, k1, dst=bufs[0])
+                    cv2.filter2D(src, cv2.CV_32F, k2, dst=bufs[1])
+                    if squared:
+                        np.multiply(bufs[0], bufs[1], out=bufs[2])
+                        np.multiply(bufs[0], bufs[0], out=bufs[0])
+                        cv2.accumulateSquare(bufs[1], bufs[0])
+                        terms = (
+                            (bufs[0], pair_kernels[indices][0]),
+                            (bufs[2], pair_kernels[indices][1]),
+                        )
+                    else:
+                        cv2.add(bufs[0], bufs[1], dst=bufs[0])
+                        cv2.scaleAdd(bufs[1], -2.0, bufs[0], dst=bufs[1])
+                        np.abs(bufs[:2], out=bufs[:2])
+                        terms = ((bufs[0], kernels[indices[0]]), (bufs[1], kernels[indices[1]]))
                 else:
-                    cv2.sepFilter2D(src, cv2.CV_32F, separable[1], separable[0], dst=buf)
-                if squared:
-                    np.multiply(buf, buf, out=buf)
-                else:
-                    np.abs(buf, out=buf)
-                core = buf[rf : rf + rows + 2 * r, rf : rf + wide]
-                if i == 0:
-                    cv2.filter2D(core, cv2.CV_32F, kernels[i], dst=c, delta=bias)
-                    np.copyto(acc, c[r : r + rows, r : r + width])
-                else:
-                    cv2.filter2D(core, cv2.CV_32F, kernels[i], dst=c)
-                    cv2.add(acc, c[r : r + rows, r : r + width], dst=acc)
+                    if k2 is None:
+                        cv2.filter2D(src, cv2.CV_32F, k1, dst=bufs[0])
+                    else:
+                        cv2.sepFilter2D(src, cv2.CV_32F, k2[1], k2[0], dst=bufs[0])
+                    if squared:
+                        np.multiply(bufs[0], bufs[0], out=bufs[0])
+                    else:
+                        np.abs(bufs[0], out=bufs[0])
+                    terms = ((bufs[0], kernels[indices[0]]),)
+                for buf, kernel in terms:
+                    core = buf[rf : rf + rows + 2 * r, rf : rf + wide]
+                    if first:
+                        cv2.filter2D(core, cv2.CV_32F, kernel, dst=c, delta=bias)
+                        np.copyto(acc, c[r : r + rows, r : r + width])
+                        first = False
+                    else:
+                        cv2.filter2D(core, cv2.CV_32F, kernel, dst=c)
+                        cv2.add(acc, c[r : r + rows, r : r + width], dst=acc)
 
 
 _local = threading.local()  # one workspace cache per thread: buffers are not shareable

@@ -1,6 +1,8 @@
 """Feature sets and the two ways to compute them: materialized vectors and dense logits.
 
 The feature of pixel p for filter f at window offset o is the energy of f's response at p + o.
+Channels: the 8-bit Y of YCbCr (OpenCV's RGB2GRAY), or Y, Cb, Cr (RGB2YCrCb) for sets with
+colour filters, each scaled to [0, 1].
 
 Order of a feature vector (so that the paper's Figure 2 shows its period-20 pattern): the
 filters vary fastest, then the window offsets in raster order (row offset dv from -r to r,
@@ -9,7 +11,8 @@ then column offset du from -r to r)::
     index = offset_index * len(fs.filters) + filter_index,  offset_index = (dv + r) * w + (du + r)
 
 ``saxena`` appends, after its 17 x 25 window features, the 17 energies at the pixel in each of
-its downscaled copies (level 1 = half size, level 2 = quarter size, built with cv2.pyrDown):
+its downscaled copies (level 1 = half size, level 2 = quarter size, repeated cv2.pyrDown of
+the 8-bit channels, ceil(H / 2**l) x ceil(W / 2**l) pixels):
 ``index = 425 + scale_index * 17 + filter_index``; pixel (v, u) reads level l at
 (v >> l, u >> l).
 

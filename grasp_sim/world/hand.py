@@ -2,8 +2,9 @@
 
 The hand itself is part of ``assets/wam/wam.xml``: F1 and F2 spread together (0..pi) about
 axes either side of the palm, F3 is the fixed thumb opposite them; each finger's proximal
-and distal links are driven by one position servo through a tendon, with a coupling spring
-that makes the distal follow at 1/3 until the proximal is blocked (TorqueSwitch stand-in).
+and distal links are driven by one position servo through a tendon that passes a third of
+its torque to the distal, with a coupling spring that holds the distal at 1/3 of the
+proximal until the proximal is blocked (TorqueSwitch stand-in, assets/wam/README.md).
 """
 
 from __future__ import annotations
@@ -37,9 +38,16 @@ HAND_BODIES = (
     "f3_prox",
     "f3_dist",
 )
-# Close servo target, the drive tendon length q_prox + q_dist [rad]: 140 deg proximal plus
-# the 1/3 coupled distal = 140 * 4/3 deg; the top of the actuator's ctrlrange in wam.xml.
-CLOSED = np.deg2rad(140.0) * 4.0 / 3.0
+# The links of each finger (for contact queries).
+FINGER_BODIES = {
+    "f1": ("f1_knuckle", "f1_prox", "f1_dist"),
+    "f2": ("f2_knuckle", "f2_prox", "f2_dist"),
+    "f3": ("f3_prox", "f3_dist"),
+}
+# Close servo target, the drive tendon length q_prox + q_dist / 3 [rad]: 140 deg proximal
+# with the distal coupled at 1/3 gives 140 * (1 + 1/9) deg; the top of the ctrlrange in
+# wam.xml.
+CLOSED = np.deg2rad(140.0) * (1.0 + 1.0 / 9.0)
 OPEN = 0.0
 # Spread for a cylindrical power grasp: F1 and F2 side by side opposite the thumb.
 SPREAD_POWER = 0.0  # [rad]

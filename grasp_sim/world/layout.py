@@ -11,8 +11,10 @@ import numpy as np
 
 # Table: a plain rectangular table in front of the torso.
 TABLE_TOP_Z = 0.75  # [m] typical lab table height
-TABLE_CENTER_XY = np.array([0.60, 0.0])  # [m] centre of the top
-TABLE_HALF_SIZE = np.array([0.40, 0.60])  # [m] half length (x) and half width (y) of the top
+TABLE_CENTER_XY = np.array([0.75, 0.0])  # [m] centre of the top
+TABLE_HALF_SIZE = np.array([0.60, 0.60])  # [m] half length (x), half width (y): deep enough that
+# the stereo head sees table top behind every object (its top image row meets the table
+# plane near x = 1.3 m), so the far table edge never reads as a grasp edge.
 TABLE_THICKNESS = 0.04  # [m]
 
 # Where objects are placed: a patch on the table in front of the right arm, in view

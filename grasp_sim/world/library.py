@@ -115,19 +115,20 @@ def build_library() -> dict[str, ObjectSpec]:
     add(
         "eraser",
         "training",
-        # A whiteboard eraser (the size the BarrettHand grasped in the paper's trials): a felt
-        # pad under a rounded block. Grasp: the block's upper part.
+        # A large block eraser: a felt pad under a rounded block. The paper gives no size;
+        # 85 mm long fits the BarrettHand's 86 mm opening at any yaw (a 140 mm whiteboard
+        # eraser lying along y cannot be spanned from the right). Grasp: the block's upper part.
         [
-            _part("pad", sh.box((0.14, 0.05, 0.008), (0, 0, 0.004)), "rubber", share=0.2),
+            _part("pad", sh.box((0.085, 0.05, 0.008), (0, 0, 0.004)), "rubber", share=0.2),
             _part(
                 "block",
-                sh.extrude(sh.rounded_rect(0.136, 0.046, 0.008), 0.008, 0.045),
+                sh.extrude(sh.rounded_rect(0.081, 0.046, 0.008), 0.008, 0.045),
                 "plastic",
                 (0.015, 0.037),  # the sides, not the top: the fingers need a grip
             ),
         ],
-        0.09,
-        "whiteboard eraser 140x50x45 mm; grasp: the block's upper sides",
+        0.06,
+        "block eraser 85x50x45 mm; grasp: the block's upper sides",
     )
     martini_bowl = sh.revolve(
         [(0, 0.100), (0.007, 0.100), (0.058, 0.172), (0.055, 0.172), (0, 0.108)]

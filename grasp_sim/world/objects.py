@@ -10,6 +10,7 @@ Object frame: z up, the lowest point at z = 0, the footprint centred on the orig
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -87,11 +88,13 @@ class ObjectSpec:
         return self.size_m[2]
 
 
-def visual_pieces(spec: ObjectSpec) -> list[tuple[str, trimesh.Trimesh, bool, str]]:
+@functools.lru_cache(maxsize=64)  # cutting the bands costs ms; a spec never changes
+def visual_pieces(spec: ObjectSpec) -> tuple[tuple[str, trimesh.Trimesh, bool, str], ...]:
     """Splits the parts into visual pieces that are wholly inside or outside the grasp region.
 
     Returns:
-        (piece name, mesh, in grasp region, material) for every non-empty piece.
+        (piece name, mesh, in grasp region, material) for every non-empty piece. The meshes
+        are shared (cached): copy one before changing it.
     """
     pieces = []
     for part in spec.parts:
@@ -105,7 +108,7 @@ def visual_pieces(spec: ObjectSpec) -> list[tuple[str, trimesh.Trimesh, bool, st
                 pieces.append((f"{part.name}_grasp", inside, True, part.material))
             if outside is not None:
                 pieces.append((part.name, outside, False, part.material))
-    return pieces
+    return tuple(pieces)
 
 
 def mass_properties(spec: ObjectSpec) -> tuple[float, np.ndarray, np.ndarray]:

@@ -130,7 +130,8 @@ class Scene:
         out = []
         for grasp in (True, False):
             meshes = [m for _, m, g, _ in visual_pieces(self.spec) if g == grasp]
-            out.append(trimesh.util.concatenate(meshes).apply_transform(T) if meshes else None)
+            joined = trimesh.util.concatenate([m.copy() for m in meshes]) if meshes else None
+            out.append(joined.apply_transform(T) if joined is not None else None)
         return out[0], out[1]
 
     def _to_world(self, p: np.ndarray) -> np.ndarray:

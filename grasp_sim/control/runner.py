@@ -1,0 +1,148 @@
+"""Steps a scene while the WAM follows joint paths, watching for a blow-up.
+
+The arm's position servos get velocity feed-forward (they then track like PD controllers);
+the hand gets its closure and spread; every control period the state is checked for MuJoCo
+warnings, NaNs and runaway speeds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from grasp_sim.world import hand
+from grasp_sim.world.robot import RobotHandles
+
+Path = Callable[[float], np.ndarray]  # phase s in [0, 1] -> (7,) joint target [rad]
+
+
+def min_jerk(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    """Minimum-jerk interpolation between q0 and q1 at phase s in [0, 1]."""
+    s = float(np.clip(s, 0.0, 1.0))
+    return q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+
+
+def line(qa: np.ndarray, qb: np.ndarray) -> Path:
+    """Straight line in joint space from qa to qb."""
+    return lambda s: qa + (qb - qa) * s
+
+
+def smooth(qa: np.ndarray, qb: np.ndarray) -> Path:
+    """Minimum-jerk path from qa to qb (at rest at both ends)."""
+    return lambda s: min_jerk(qa, qb, s)
+
+
+def hold(q: np.ndarray) -> Path:
+    """Stay at q."""
+    return lambda s: q
+
+
+class SimUnstable(Exception):
+    """The simulation blew up (MuJoCo warning, NaN or runaway speed)."""
+
+
+class ArmRunner:
+    """Steps the scene with arm and hand targets, watching for instability.
+
+    Args:
+        model, data: The scene (data is advanced in place).
+        handles: The robot's indices in ``model``.
+        control_every: Physics steps per control update.
+        max_linear_speed: Free/slide joint speed [m/s] above which the run is unstable.
+        max_angular_speed: Rotational speed [rad/s] above which the run is unstable.
+        joint_noise_rad: Std of Gaussian noise on the arm targets [rad] (0 = none).
+        rng: Source of that noise.
+        on_frame: Called with ``data`` every ``frame_every`` physics steps.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        handles: RobotHandles,
+        *,
+        control_every: int,
+        max_linear_speed: float,
+        max_angular_speed: float,
+        joint_noise_rad: float = 0.0,
+        rng: np.random.Generator | None = None,
+        on_frame: Callable[[mujoco.MjData], None] | None = None,
+        frame_every: int = 20,
+    ):
+        self.model, self.data, self.h = model, data, handles
+        self.control_every, self.noise, self.rng = control_every, joint_noise_rad, rng
+        self.max_linear, self.max_angular = max_linear_speed, max_angular_speed
+        self.on_frame, self.frame_every = on_frame, frame_every
+        self.dt = model.opt.timestep * control_every
+        self.warnings0 = data.warning.number.copy()
+        # Velocity feed-forward: a position servo kp (q* - q) - kv qdot lags a moving target
+        # by kv/kp * qdot*; commanding q* + kv/kp * qdot* turns it into a PD tracker.
+        kp = model.actuator_gainprm[handles.arm_act, 0]
+        kv = -model.actuator_biasprm[handles.arm_act, 2]
+        self.lead = kv / kp
+        self.linear = np.zeros(model.nv, dtype=bool)
+        for j in range(model.njnt):
+            adr = model.jnt_dofadr[j]
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+                self.linear[adr : adr + 3] = True
+            elif model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+                self.linear[adr] = True
+        self.frames = 0
+        self.steps = 0
+
+    def run(
+        self,
+        duration: float,
+        arm: Path,
+        close: float | tuple[float, float, float],
+        spread: float,
+        stop: Callable[[], bool] | None = None,
+    ) -> bool:
+        """Runs ``duration`` simulated seconds along ``arm`` with the hand at ``close``.
+
+        Args:
+            duration: [s].
+            arm: Joint path over the phase s in [0, 1].
+            close: Hand closure 0..1, one value or (F1, F2, F3).
+            spread: F1/F2 spread [rad].
+            stop: Checked every control period; the run ends early when it is true.
+
+        Returns:
+            False if ``stop()`` ended the run early, else True.
+
+        Raises:
+            SimUnstable: A warning, NaN or runaway speed appeared.
+        """
+        n = max(1, int(round(duration / self.dt)))
+        d = self.data
+        d.ctrl[self.h.hand_act] = hand.hand_ctrl(close, spread)
+        for i in range(n):
+            s = (i + 1) / n
+            qd = (arm(min(1.0, s + 0.5 / n)) - arm(s - 0.5 / n)) * n / duration
+            q = arm(s) + self.lead * qd
+            if self.noise > 0:
+                q = q + self.rng.normal(0.0, self.noise, q.shape)
+            d.ctrl[self.h.arm_act] = q
+            mujoco.mj_step(self.model, d, nstep=self.control_every)
+            self.steps += self.control_every
+            self._check()
+            if self.on_frame is not None and self.steps % self.frame_every < self.control_every:
+                self.on_frame(d)
+                self.frames += 1
+            if stop is not None and stop():
+                return False
+        return True
+
+    def _check(self) -> None:
+        d = self.data
+        if np.any(d.warning.number != self.warnings0):
+            raise SimUnstable("MuJoCo warning")
+        speed = np.abs(d.qvel)
+        if not np.all(np.isfinite(speed)):
+            raise SimUnstable("NaN")
+        if np.any(speed[self.linear] > self.max_linear) or np.any(
+            speed[~self.linear] > self.max_angular
+        ):
+            raise SimUnstable("runaway speed")

@@ -1,0 +1,33 @@
+"""The shipped classifiers in models/: they load, and say which dataset made them."""
+
+from __future__ import annotations
+
+import pytest
+
+from grasp_sim.paths import MODELS_DIR
+from grasp_sim.vision import FEATURE_SETS, load_model
+
+SHIPPED_MIN_HELDOUT_AUC = 0.7  # a shipped model must beat chance clearly on held-out images
+EPISODE_IMAGE_SIZE = [640, 480]  # [px] the models are applied to the episode's left image
+
+
+@pytest.mark.parametrize("name", sorted(FEATURE_SETS))
+def test_shipped_model_loads_and_names_its_dataset(name: str) -> None:
+    """Each feature set's model loads; its metadata names the dataset's seed, size, fingerprint."""
+    clf = load_model(name)
+    assert clf.feature_set.name == name
+    data = clf.metadata["dataset"]
+    assert isinstance(data["seed"], int) and data["split"] == "synthetic"
+    assert data["size"] == sum(data["counts"].values()) > 0
+    assert len(data["fingerprint"]) == 16
+    assert data["image_size"] == EPISODE_IMAGE_SIZE
+    assert clf.metadata["heldout"]["roc_auc"] >= SHIPPED_MIN_HELDOUT_AUC
+
+
+def test_readme_gives_the_commands_that_made_the_models() -> None:
+    """models/README.md quotes the training command stored in every model, and its dataset."""
+    readme = (MODELS_DIR / "README.md").read_text()
+    for name in FEATURE_SETS:
+        meta = load_model(name).metadata
+        assert meta["command"] in readme, f"{name}: {meta['command']!r} not in README"
+        assert f"--seed {meta['dataset']['seed']}" in readme
