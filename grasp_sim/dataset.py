@@ -14,11 +14,13 @@ same arguments renders only what is missing.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
@@ -37,6 +39,7 @@ SUBDIRS = {"image": "images", "mask": "masks", "object_mask": "objects"}
 SPLITS = ("synthetic", "novel")
 NOVEL_PER_CLASS = 30  # paper V.A: 30 images of each novel object
 TMP_SUFFIX = ".tmp"
+LOCK_FILE = ".lock"
 
 # Paper V.A: 13,247 images over nine classes, each class between 120 and 2001 images.
 # The paper gives only the total and the range; this split of it is our choice.
@@ -121,7 +124,7 @@ def plan(
 
     Args:
         split: "synthetic" or "novel".
-        per_class: Images per class; defaults to 30 for "novel". Excludes ``paper``.
+        per_class: Images per class (default 30, the novel split's size). Excludes ``paper``.
         paper: The paper's synthetic set (13,247 images, PAPER_COUNTS).
         seed: Dataset seed.
         classes: Restrict to these classes (object names); default all of the split's.
@@ -234,6 +237,24 @@ def _prepare(out: Path, spec: DatasetSpec) -> None:
         raise OutputDirError(f"cannot write to {out}: {exc.strerror or exc}") from exc
 
 
+@contextmanager
+def _exclusive(out: Path) -> Iterator[None]:
+    """Holds an exclusive lock on the folder for one run (released even by a killed process:
+    flock locks die with their file descriptor)."""
+    fh = open(out / LOCK_FILE, "w")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise DatasetError(
+            f"another run is writing to {out}; wait for it to finish or use another --out"
+        ) from None
+    try:
+        yield
+    finally:
+        fh.close()
+
+
 def _remove_partial_files(out: Path) -> int:
     """Deletes temporary files an interrupted run left behind; returns how many."""
     count = 0
@@ -306,23 +327,24 @@ def generate(
     )  # fmt: skip
     out = Path(out_dir)
     _prepare(out, spec)
-    _remove_partial_files(out)
-    # The manifest is the record of what is finished; the header only a summary.
-    rows = _finished_rows(out)
-    _write_manifest(out, rows)  # drops torn lines and rows whose files are gone
-    _write_json(out / HEADER_FILE, _header(spec, rows))
-    todo = [job for job in jobs(spec) if job.index not in rows]
-    if progress:
-        progress(len(rows), spec.size)
-    with open(out / MANIFEST_FILE, "a") as log:
-        for row in _render_all(todo, spec, out, workers):
-            rows[row["index"]] = row
-            log.write(json.dumps(row, sort_keys=True) + "\n")
-            log.flush()
-            if progress:
-                progress(len(rows), spec.size)
-    _write_manifest(out, rows)
-    _write_json(out / HEADER_FILE, _header(spec, rows))
+    with _exclusive(out):
+        _remove_partial_files(out)
+        # The manifest is the record of what is finished; the header only a summary.
+        rows = _finished_rows(out)
+        _write_manifest(out, rows)  # drops torn lines and rows whose files are gone
+        _write_json(out / HEADER_FILE, _header(spec, rows))
+        todo = [job for job in jobs(spec) if job.index not in rows]
+        if progress:
+            progress(len(rows), spec.size)
+        with open(out / MANIFEST_FILE, "a") as log:
+            for row in _render_all(todo, spec, out, workers):
+                rows[row["index"]] = row
+                log.write(json.dumps(row, sort_keys=True) + "\n")
+                log.flush()
+                if progress:
+                    progress(len(rows), spec.size)
+        _write_manifest(out, rows)
+        _write_json(out / HEADER_FILE, _header(spec, rows))
     return load_dataset(out)
 
 
@@ -522,10 +544,14 @@ class Dataset:
 
     @cached_property
     def fingerprint(self) -> str:
-        """SHA-256 (hex, 16 digits) of the header identity and the manifest."""
+        """SHA-256 (hex, 16 digits) of the header identity, the manifest and every file's
+        bytes: two folders share it only if they hold the same images (a changed world or
+        renderer shows up here even when seeds and poses are equal)."""
         h = hashlib.sha256(json.dumps(self.header_identity(), sort_keys=True).encode())
         for row in self.entries:
             h.update(json.dumps(row, sort_keys=True).encode())
+            for key in SUBDIRS:
+                h.update((self.root / row[key]).read_bytes())
         return h.hexdigest()[:16]
 
     def header_identity(self) -> dict:

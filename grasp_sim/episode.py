@@ -81,6 +81,12 @@ class EpisodeSettings:
             marks), and without this the far table edge, a strong edge filter response,
             is often the upper-rightmost "good" point.
         roi_height_m: Height of the workspace box above the table top [m].
+        snap_px: A classifier's good points straddle an object's silhouette by a few
+            pixels (its filter and window footprint), so the upper-rightmost pick often sits
+            just off the object, on the table behind it; stereo then takes the nearest
+            surface within this radius [px]. 6 px put 96% (full) and 100% (hyp12) of the
+            triangulated picks within 10 mm of the object on the validation scenes, against
+            18% and 39% without it. 0 triangulates the pixel's own surface.
         grasp_region: How a mesh file's good grasping points are marked (see
             :func:`grasp_sim.world.objects.get_object`); None = its documented default.
     """
@@ -92,6 +98,7 @@ class EpisodeSettings:
     grasp: Mapping[str, Any] = field(default_factory=dict)
     roi_margin_m: float | None = 0.08
     roi_height_m: float = 0.30
+    snap_px: int = 6
     grasp_region: str | None = None
 
     @classmethod
@@ -454,19 +461,18 @@ def run_episode(
         u, v = pixel
         extra["pixel_on_object"] = bool(object_mask[v, u])
         extra["pixel_on_grasp_region"] = bool(grasp_mask[v, u])
-        pad = clf.feature_set.pad if clf is not None else 0
-        true_point = _true_surface_point(scene.rig, depth, u, v, pad)
+        snap = settings.snap_px if clf is not None else 0
+        true_point = _true_surface_point(scene.rig, depth, u, v, snap)
 
         # -- where it is in 3-d -----------------------------------------------------------
         t = time.perf_counter()
         if features == "oracle":
             point = true_point
         else:
-            # Good points straddle the silhouette by up to the feature footprint (pad) on
-            # either side, so the pick often sits just off the object: snap to the nearest
-            # surface within that radius (the object stands in front of the table).
+            # See EpisodeSettings.snap_px: a pick just off a silhouette takes the nearest
+            # surface (the object stands in front of the table).
             point = stereo.triangulate_pixel(
-                left, right, scene.rig, (u, v), stereo.StereoSettings(snap_to_near_px=pad)
+                left, right, scene.rig, (u, v), stereo.StereoSettings(snap_to_near_px=snap)
             )
         timings["stereo_s"] = time.perf_counter() - t
         if point is None:

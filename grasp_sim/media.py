@@ -60,9 +60,14 @@ def write_png(path: str | Path, rgb: np.ndarray) -> Path:
     path = Path(path)
     _ensure_parent(path)
     tmp = path.with_name(path.name + ".tmp.png")
-    if not cv2.imwrite(str(tmp), cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR)):
+    try:
+        ok = cv2.imwrite(str(tmp), cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
+        if ok:
+            tmp.replace(path)
+    except (OSError, cv2.error) as exc:
+        raise OutputDirError(f"cannot write {path} ({exc})") from None
+    if not ok:
         raise OutputDirError(f"cannot write {path}")
-    tmp.replace(path)
     return path
 
 

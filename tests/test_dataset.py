@@ -188,3 +188,16 @@ def test_novel_split_is_30_images_of_six_objects_from_the_robot_camera(tmp_path:
         ds.entries[0]["camera"]["T_world_camera"], rig.T_world_left, atol=1e-6
     )
     assert ds.mask(0).any()
+
+
+def test_a_second_run_on_a_busy_folder_is_refused(tiny: gd.Dataset, tmp_path: Path) -> None:
+    """While one run holds the folder, another run on it is a DatasetError."""
+    import fcntl
+
+    root = tmp_path / "ds"
+    shutil.copytree(tiny.root, root)
+    with open(root / gd.LOCK_FILE, "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running generate() does
+        with pytest.raises(DatasetError, match="another run"):
+            _generate(root)
+    assert len(_generate(root)) == len(tiny)  # the lock died with its holder

@@ -19,10 +19,12 @@ OBJECTS = {
     "cylinder_8cm_half_kilo": SimpleObject("cylinder", (0.04, 0.07), 0.5),
     "box_6cm_yawed": SimpleObject("box", (0.03, 0.03, 0.06), 0.2, yaw=0.5),
     "cylinder_off_centre": SimpleObject("cylinder", (0.03, 0.06), 0.3, xy=(0.62, 0.01)),
-    # Flat: taken from above, across y; lying along y it needs the turned second try.
+    # Flat: taken from above, first closing across x; lying along x (110 mm, more than
+    # the hand's 86 mm) it needs the second try, turned a quarter turn.
     "flat_block_along_x": SimpleObject("box", (0.055, 0.025, 0.02), 0.1),
     "flat_block_along_y": SimpleObject("box", (0.055, 0.025, 0.02), 0.1, yaw=np.pi / 2),
 }
+ATTEMPTS = {"flat_block_along_x": 2}  # approaches expected; 1 for the others
 
 
 def _true_grasp_point(obj: SimpleObject) -> np.ndarray:
@@ -56,7 +58,7 @@ def test_lifts_simple_object_from_its_true_grasp_point(name):
     assert r.touching
     assert r.lift_m >= MIN_LIFT_M
     assert r.ik_pos_err_m <= 1e-3
-    assert r.attempts == (2 if name == "flat_block_along_y" else 1)
+    assert r.attempts == ATTEMPTS.get(name, 1)
 
 
 def test_out_of_reach_target_is_ik_unreachable_and_not_simulated():

@@ -122,23 +122,13 @@ def _run_classify(args: argparse.Namespace) -> int:
 
 
 def _write_heatmap(path: str, image, prob) -> None:
-    import cv2
-    import numpy as np
-
+    from grasp_sim import media
     from grasp_sim.exceptions import OutputDirError
 
-    colours = cv2.applyColorMap(np.rint(prob * 255).astype(np.uint8), cv2.COLORMAP_JET)
-    overlay = cv2.addWeighted(cv2.cvtColor(image, cv2.COLOR_RGB2BGR), 0.5, colours, 0.5, 0.0)
     target = Path(path)
     if target.suffix.lower() != ".png":
         raise OutputDirError(f"--heatmap must name a .png file, got {target}")
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        ok = cv2.imwrite(str(target), overlay)
-    except (OSError, cv2.error) as exc:
-        raise OutputDirError(f"cannot write heatmap {target} ({exc})") from None
-    if not ok:
-        raise OutputDirError(f"cannot write heatmap {target}")
+    media.write_png(target, media.overlay_map(image, prob, alpha=0.5))
 
 
 def _run_bench_classify(args: argparse.Namespace) -> int:

@@ -43,10 +43,14 @@ class GraspSettings:
             ``sim_unstable`` (nothing in a table-top grasp moves at 10 m/s; an object
             shot out of a deep contact does).
         max_angular_speed: Likewise for any rotational speed [rad/s].
-        regrasp_from_above: For a grasp from above (a flat object): when a finger comes
-            down on the object during the approach, or after closing the object is not
-            between F1 and F2 (too long to span that way), open, back off and try once
-            more with the hand turned a quarter turn.
+        top_turns_deg: Hand turns about the vertical tried in turn for a grasp from above
+            (a flat object): 0 closes across x, 90 across y, 45 on the diagonal, so
+            one of them meets a box's faces within 22.5 deg whatever its yaw. A try is
+            given up when a finger comes down on the object during the approach, when
+            after closing the object is not between F1 and F2, or when it is no longer
+            between them after a test lift; the hand then opens and backs off. The last
+            try always goes on to the lift. ``(0,)`` disables the retries.
+        test_lift_m: Rise of the test lift of a try from above [m].
         joint_noise_rad: Standard deviation of Gaussian noise on the commanded joint
             targets [rad], drawn from the caller's rng (0 = exact).
         ik: IK solver settings.
@@ -57,6 +61,8 @@ class GraspSettings:
     approach_s: float = 0.5
     approach_waypoints: int = 4
     close_s: float = 0.6
+    close_ramp_s: float = 0.0
+    close_ramp_steps: int = 8
     lift_m: float = 0.12
     lift_s: float = 0.6
     hold_s: float = 2.0
@@ -64,7 +70,8 @@ class GraspSettings:
     control_every: int = 5
     max_linear_speed: float = 10.0
     max_angular_speed: float = 200.0
-    regrasp_from_above: bool = True
+    top_turns_deg: tuple[float, ...] = (0.0, 90.0, 45.0)
+    test_lift_m: float = 0.03
     joint_noise_rad: float = 0.0
     ik: IKSettings = DEFAULT_IK
     approach: ApproachSettings = DEFAULT_APPROACH
@@ -89,7 +96,7 @@ class GraspResult:
         ik_s: Wall time of the IK part of ``sim_s`` [s].
         sim_time_s: Simulated time [s].
         frames: Number of times the frame callback was called.
-        attempts: Approaches made: 2 when a grasp from above was retried turned.
+        attempts: Approaches made (more than 1 only for retried grasps from above).
         q_grasp: (7,) joint angles of the grasp pose (empty if IK failed).
     """
 
@@ -161,7 +168,8 @@ def execute_grasp(
     Sequence: IK (pre-grasp 10 cm to the right, straight approach, grasp, lift); a
     minimum-jerk joint move from the current pose to the pre-grasp; the straight approach
     with the hand open; the hand closes fully; the hand rises ``lift_m``; a hold of
-    ``hold_s``. The object's state is judged at the end of the lift and of the hold.
+    ``hold_s``. The object's state is judged at the end of the lift and of the hold. A
+    grasp from above (a flat object) may take up to ``len(top_turns_deg)`` tries.
 
     Failure codes:
         ``ik_unreachable``: IK did not converge (within its tolerances) for one of the
@@ -258,28 +266,58 @@ def execute_grasp(
             if not runner.run(step, line(qa, qb), p.preshape, p.spread, stop):
                 return False
             qa = qb
+        # Close on a ramp: fingers that reach the object slowly do not kick it away.
+        start = np.asarray(p.preshape, dtype=float)
+        n = settings.close_ramp_steps
+        for i in range(1, n + 1):
+            c = start + (1.0 - start) * i / n
+            runner.run(settings.close_ramp_s / n, hold(p.grasp), c, p.spread)
         runner.run(settings.close_s, hold(p.grasp), 1.0, p.spread)
         return True
 
-    try:
-        careful = plan.from_above and settings.regrasp_from_above
-        closed = reach_and_close(plan, data.qpos[h.qpos].copy(), careful)
-        if careful and not (closed and touches("f1") and touches("f2")):
-            # The object is not between F1 and F2 (too long that way): back off and try
-            # once more with the hand turned a quarter turn.
-            t_ik = time.perf_counter()
-            turned = _plan(target_world, settings, turn=True, seed=plan.pregrasp)
-            ik_s += time.perf_counter() - t_ik
+    def straddled() -> bool:
+        return touches("f1") and touches("f2")
+
+    def attempt(p: GraspPlan, q_from: np.ndarray, final: bool) -> np.ndarray | None:
+        """One approach and close. A try that is not the final one approaches carefully
+        and ends with a test lift (a pinch on a box's edges holds on the table, not in
+        the air); if it fails the hand opens and backs off to the pre-grasp.
+
+        Returns:
+            The joint vector the lift goes on from, or None for a try given up.
+        """
+        if final:
+            reach_and_close(p, q_from)
+            return p.grasp
+        if reach_and_close(p, q_from, careful=True) and straddled():
+            frac = settings.test_lift_m / settings.lift_m
+            q_test = p.grasp + (p.lift - p.grasp) * frac
+            runner.run(2 * frac * settings.lift_s, smooth(p.grasp, q_test), 1.0, p.spread)
+            if straddled():
+                return q_test
+        here = data.qpos[h.qpos].copy()
+        runner.run(settings.close_s / 2, hold(here), 0.0, p.spread)
+        runner.run(settings.approach_s, line(here, p.pregrasp), 0.0, p.spread)
+        return None
+
+    tries = [plan]
+    if plan.from_above:
+        t_ik = time.perf_counter()
+        for turn in settings.top_turns_deg[1:]:
+            turned = _plan(target_world, settings, turn_deg=turn, seed=plan.pregrasp)
             if turned.reachable:
-                ik_err = max(ik_err, turned.ik_pos_err_m)
-                here = data.qpos[h.qpos].copy()
-                runner.run(settings.close_s / 2, hold(here), 0.0, plan.spread)
-                runner.run(settings.approach_s, line(here, plan.pregrasp), 0.0, plan.spread)
-                reach_and_close(turned, plan.pregrasp)
-                plan, attempts = turned, 2
-            elif not closed:
-                reach_and_close(plan, data.qpos[h.qpos].copy())
-        runner.run(settings.lift_s, smooth(plan.grasp, plan.lift), 1.0, plan.spread)
+                tries.append(turned)
+        ik_s += time.perf_counter() - t_ik
+    try:
+        q_from = data.qpos[h.qpos].copy()
+        for k, p in enumerate(tries):
+            plan, attempts = p, k + 1
+            ik_err = max(ik_err, p.ik_pos_err_m)
+            lift_from = attempt(p, q_from, final=k == len(tries) - 1)
+            if lift_from is not None:
+                break
+            q_from = p.pregrasp
+        runner.run(settings.lift_s, smooth(lift_from, plan.lift), 1.0, plan.spread)
         lifted, _ = held()
         runner.run(settings.hold_s, hold(plan.lift), 1.0, plan.spread)
     except SimUnstable:

@@ -196,7 +196,10 @@ def run_ray(
             while queue and idle:
                 actor, trial = idle.pop(), queue.popleft()
                 running[actor.run.remote(trial, settings)] = (actor, trial, time.monotonic())
-            ready, _ = ray.wait([*starting, *running], num_returns=1, timeout=_RAY_POLL_S)
+            refs = [*starting, *running]
+            ready, _ = ray.wait(refs, num_returns=1, timeout=_RAY_POLL_S)
+            if ready:  # take every finished one, so none is mistaken for overdue below
+                ready, _ = ray.wait(refs, num_returns=len(refs), timeout=0)
             for ref in ready:
                 if ref in starting:
                     actor = starting.pop(ref)

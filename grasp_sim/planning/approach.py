@@ -10,9 +10,11 @@ The palm faces +y (tool z = +y) and the fingers close in the horizontal plane. T
   down on it from above: takes boxes across their diagonal and mugs with their handle.
 
 A point too low for the palm to pass above the table (a flat object) is taken from
-above instead, the palm facing down and the fingertips just above the table; the pinch
-then closes across y, and the executor turns the hand a quarter turn for a second try
-when the object does not fit that way (``control.grasp``).
+above instead, the palm facing down and the fingertips just above the table, with the
+power shape whatever the grip (two fingers on one face and the thumb on the other resist
+a box turning out of the grasp, which a two-finger pinch does not), closing across x; the
+executor turns the hand for further tries when the object does not end up held
+(``control.grasp``).
 """
 
 from __future__ import annotations
@@ -56,8 +58,8 @@ class ApproachSettings:
         top_offset_m: (dx, dy) from the target to the grasp centre for a grasp from
             above [m]. The upper-rightmost point of a flat object's region lies on its
             near (-x) or right (-y) upper edge, so its middle is further away (+x) and to
-            the left (+y); (0.015, 0.03) was the best of a small grid on the eraser
-            (oracle point, 20 seeds, 84 and 140 mm long).
+            the left (+y); (0.015, 0.03) was the best of a small grid on erasers
+            84 and 140 mm long (oracle point, 20 seeds).
         top_clearance_m: Height of the open fingertips above the table top for a grasp
             from above [m].
     """
@@ -94,11 +96,8 @@ def approach_rotation(grip: str = "pinch", from_above: bool = False) -> np.ndarr
     """Tool orientation (3, 3) in the world: columns are the tool's x, y, z axes.
 
     Tool z (out of the palm) is world +y, or -z from above; the thumb F3 lies on the tool's
-    -x side: on the far side (+x) of the object for "power", on top for "pinch" (from
-    above: on the far side, F1 and F2 facing each other across y).
+    -x side: on the far side (+x) of the object for "power", on top for "pinch".
     """
-    if from_above and grip == "pinch":
-        return np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]).T
     z = np.array([0.0, 1.0, 0.0])
     x = np.array([-1.0, 0.0, 0.0]) if grip == "power" else np.array([0.0, 0.0, -1.0])
     R = np.column_stack([x, np.cross(z, x), z])
@@ -108,7 +107,7 @@ def approach_rotation(grip: str = "pinch", from_above: bool = False) -> np.ndarr
 
 
 def grasp_poses(
-    target_world: np.ndarray, settings: ApproachSettings = DEFAULT_APPROACH, turn: bool = False
+    target_world: np.ndarray, settings: ApproachSettings = DEFAULT_APPROACH, turn_deg: float = 0.0
 ) -> GraspPoses:
     """Pre-grasp and grasp poses for a grasp point on the object's right-hand surface.
 
@@ -116,9 +115,9 @@ def grasp_poses(
         target_world: (3,) grasp point [m], world frame (a point on the object surface
             facing -y, e.g. the triangulated upper-rightmost good pixel).
         settings: Grip and offsets.
-        turn: For a grasp from above, turn the hand a quarter turn about the vertical (the
-            fingers then close across x): the second try on a flat object too long to
-            span across y. No effect on a grasp from the side.
+        turn_deg: For a grasp from above, turn the hand this far about the vertical
+            (0: the fingers close across x, 90: across y), for the later tries on a flat
+            object that did not fit the first way. No effect on a grasp from the side.
 
     Returns:
         GraspPoses, tool frame in the world.
@@ -126,10 +125,11 @@ def grasp_poses(
     s = settings
     p = np.asarray(target_world, dtype=float).copy()
     from_above = p[2] - layout.TABLE_TOP_Z < s.low_object_m
-    grip = s.grip
+    grip = "power" if from_above else s.grip  # see the module docstring
     R = approach_rotation(grip, from_above)
-    if from_above and turn:
-        R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]) @ R
+    if from_above and turn_deg:
+        c, si = np.cos(np.radians(turn_deg)), np.sin(np.radians(turn_deg))
+        R = np.array([[c, -si, 0.0], [si, c, 0.0], [0.0, 0.0, 1.0]]) @ R
     if from_above:
         centre = p + [*s.top_offset_m, 0.0]
         centre[2] = layout.TABLE_TOP_Z + s.top_clearance_m + FINGERTIP_REACH_M

@@ -56,7 +56,7 @@ def plan_grasp(
     ik: IKSettings = DEFAULT_IK,
     lift_m: float = 0.12,
     approach_points: int = 4,
-    turn: bool = False,
+    turn_deg: float = 0.0,
     seed: np.ndarray = HOME_QPOS,
 ) -> GraspPlan:
     """IK for the pre-grasp, the points of the straight approach, and the lift.
@@ -67,13 +67,13 @@ def plan_grasp(
         ik: IK solver settings.
         lift_m: Rise of the lift pose above the grasp pose [m].
         approach_points: IK points along the straight approach (the last is the grasp).
-        turn: The second, turned try of a grasp from above (see ``grasp_poses``).
+        turn_deg: Turn of the hand for a later try from above (see ``grasp_poses``).
         seed: IK start of the pre-grasp [rad].
 
     Returns:
         GraspPlan (``reachable`` False, no waypoints, if any solve did not converge).
     """
-    poses = grasp_poses(target_world, approach, turn)
+    poses = grasp_poses(target_world, approach, turn_deg)
     targets = []
     for k in range(approach_points + 1):
         T = poses.pregrasp.copy()

@@ -36,8 +36,9 @@ JOINT_LIMITS = np.array(
     [[-2.6, 2.6], [-2.0, 2.0], [-2.8, 2.8], [-0.9, 3.1], [-4.8, 1.3], [-1.57, 1.57], [-2.95, 2.95]]
 )
 # Home: arm swung a quarter turn to the right (J1), elbow folded, hand held beside the
-# right table edge with the palm already facing +y, out of the stereo head's view (checked in
-# tests/test_robot.py by projecting the arm into the stereo cameras).
+# right table edge (tool near (0.20, -0.79, 0.96) m), out of the stereo head's view (checked
+# in tests/test_robot.py by projecting the arm into the stereo cameras) and one smooth joint
+# move from the grasps of the approach from the right (chosen by a search near them).
 HOME_QPOS = np.array([-1.57, 1.0, 0.0, 2.5, -1.57, -0.96, 1.23])  # [rad]
 
 
