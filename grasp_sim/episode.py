@@ -106,7 +106,7 @@ class EpisodeSettings:
         """Builds settings from an experiment config's tables.
 
         Accepted keys: this class's fields, plus ``pose`` (scene keys
-        ``workspace_half_extent``, ``yaw_range_deg``) and ``lighting`` (``randomize`` ->
+        ``workspace_half_extent``, ``yaw_range_deg``, ``object_xy``) and ``lighting`` (``randomize`` ->
         ``randomize_lighting``, ``shadows``, ``randomize_colors``), which are folded into
         ``scene``. Unknown keys raise :class:`ConfigError`.
         """
@@ -140,7 +140,11 @@ class EpisodeSettings:
         return _replace(GraspSettings(), self.grasp, "grasp")
 
 
-_POSE_KEYS = {"workspace_half_extent": "workspace_half_extent", "yaw_range_deg": "yaw_range_deg"}
+_POSE_KEYS = {
+    "workspace_half_extent": "workspace_half_extent",
+    "yaw_range_deg": "yaw_range_deg",
+    "object_xy": "object_xy",
+}
 _LIGHTING_KEYS = {
     "randomize": "randomize_lighting",
     "randomize_lighting": "randomize_lighting",

@@ -91,3 +91,18 @@ def test_unknown_source_and_object_are_user_errors():
         run_episode("mug", "hyp3", 0)
     with pytest.raises(UnknownNameError, match="mug"):
         run_episode("mugg", "oracle", 0)
+
+
+@pytest.mark.parametrize(
+    "settings, failure",
+    [
+        ({"pose": {"object_xy": [1.05, 0.35]}}, "ik_unreachable"),  # far back left: out of reach
+        ({"pose": {"object_xy": [1.2, -0.3]}}, "no_grasp_point"),  # out of the cameras' view
+        ({"scene": {"timestep": 0.1}}, "sim_unstable"),  # 50x the 2 ms step
+    ],
+)
+def test_failure_codes_are_recorded(settings, failure):
+    """Unreachable, unseen and unstable episodes end as records with their failure code."""
+    rec = run_trial({"object": "box", "features": "oracle", "seed": 0, "settings": settings})
+    assert rec["success"] is False
+    assert rec["failure"] == failure

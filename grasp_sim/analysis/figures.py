@@ -97,13 +97,20 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
-def plot_spectrum(spectrum: Spectrum, path: Path, *, scaled: Spectrum | None = None) -> Path:
+def plot_spectrum(
+    spectrum: Spectrum,
+    path: Path,
+    *,
+    scaled: Spectrum | None = None,
+    texture: Spectrum | None = None,
+) -> Path:
     """Figure 1: first 100 eigenvalues over λmax (log) and the cumulative energy.
 
     Args:
         spectrum: Spectrum of the raw features (the paper's analysis).
         path: PNG to write.
         scaled: Optional spectrum of standardised features, drawn dashed.
+        texture: Optional spectrum without the brightness filter, drawn dash-dotted.
     """
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     n = min(100, spectrum.eigenvalues.size)
@@ -113,6 +120,11 @@ def plot_spectrum(spectrum: Spectrum, path: Path, *, scaled: Spectrum | None = N
         m = min(100, scaled.eigenvalues.size)
         ax.semilogy(
             np.arange(1, m + 1), scaled.normalized[:m], "--", label="grasp_sim (standardised)"
+        )
+    if texture is not None:
+        m = min(100, texture.eigenvalues.size)
+        ax.semilogy(
+            np.arange(1, m + 1), texture.normalized[:m], "-.", label="grasp_sim (no brightness)"
         )
     ax.axvline(spectrum.n_energy, color="tab:blue", ls=":")
     ax.axvline(paper.PCA_EIGENVECTORS_99, color=PAPER_COLOR, ls="--", label="paper: 9 for 99%")

@@ -99,6 +99,11 @@ def agreement_rows(n: dict) -> list[tuple[str, str, str, str]]:
         ("filters dominating the top eigenvectors", "the six edge filters",
          f"{pca['edge_in_top6']} edge among the heaviest six: {', '.join(pca['top6'])}",
          _verdict(pca["edge_in_top6"] == 6, pca["edge_in_top6"] >= 3)),
+        ("same, without the brightness filter (" + ", ".join(n["pca_texture"]["without"]) + ")",
+         "the six edge filters",
+         f"{n['pca_texture']['edge_in_top6']} edge among the heaviest six: "
+         f"{', '.join(n['pca_texture']['top6'])}",
+         _verdict(n["pca_texture"]["edge_in_top6"] == 6, n["pca_texture"]["edge_in_top6"] >= 3)),
         ("window ring vs 3×3 centre weight (ground of Hyp 2)", "ring less",
          f"ring/centre per pixel = {_num(pca['ring_to_centre'])}",
          _verdict(pca["ring_to_centre"] < RING_LESS)),
@@ -145,7 +150,7 @@ def _setup(c: dict) -> str:
 
 
 def _pca_text(n: dict) -> str:
-    p, s = n["pca"], n["pca_standardized"]
+    p, s, t = n["pca"], n["pca_standardized"], n["pca_texture"]
     groups = ", ".join(f"{k} {v:.1%}" for k, v in p["group_loading"].items())
     ring = p["ring_to_centre"]
     return (
@@ -159,6 +164,11 @@ def _pca_text(n: dict) -> str:
         f"groups carry {groups} (a uniform share would give the six edge filters 30%); the "
         f"filters holding 90% of the loading are {', '.join(p['dominant'])}. On standardised "
         f"features the heaviest six are {', '.join(s['top6'])} ({s['edge_in_top6']} edge). "
+        f"Leaving out {', '.join(t['without'])} (whose kernel does not sum to zero: its "
+        "energy is the squared local brightness, not texture), "
+        f"{t['eigenvectors_99']} eigenvectors hold 99%, the edge filters carry "
+        f"{t['group_loading'].get('edge', 0.0):.0%} of the loading and the heaviest six are "
+        f"{', '.join(t['top6'])} ({t['edge_in_top6']} edge). "
         f"The first eigenvector's |components| follow filter identity with R² = "
         f"{_num(p['first_filter_r2'])} (1 = a perfect period-20 pattern). Per window pixel "
         f"the outer ring carries {_num(ring)}× the loading of the 3×3 centre"

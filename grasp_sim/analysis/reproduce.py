@@ -112,6 +112,10 @@ class Analyses:
         scaled: PCA of the same features standardised.
         loadings: Loading summary of ``spectrum``.
         scaled_loadings: Loading summary of ``scaled``.
+        texture: PCA of the raw features without the brightness filters (``dc_filters``).
+        texture_loadings: Loading summary of ``texture`` (over the remaining filters).
+        dc_filters: Filters left out of ``texture``: those whose kernel sums to non-zero,
+            so that their energy measures brightness rather than texture.
         filter_index: Filter of each ``full`` feature, shape (500,).
         linear: LDA and logistic confusion matrices.
         synthetic: Scores of the held-out synthetic images.
@@ -125,6 +129,9 @@ class Analyses:
     scaled: Spectrum
     loadings: LoadingSummary
     scaled_loadings: LoadingSummary
+    texture: Spectrum
+    texture_loadings: LoadingSummary
+    dc_filters: tuple[str, ...]
     filter_index: np.ndarray
     linear: LinearComparison
     synthetic: list[ImageScore]
@@ -297,6 +304,7 @@ def analyse(synthetic, novel, settings: ReproduceSettings, say: Progress):
     filter_index = feature_filter_index(fs)
     layout = (filter_index, feature_offsets(fs), fs.filters, [FILTERS[f].group for f in fs.filters])
     loadings, scaled_loadings = loading_summary(spectrum, *layout), loading_summary(scaled, *layout)
+    texture, texture_loadings, dc = _texture_pca(pca_x, fs)
     seconds["pca_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -332,10 +340,30 @@ def analyse(synthetic, novel, settings: ReproduceSettings, say: Progress):
         "machine": f"{platform.machine()} {platform.system()}, python {platform.python_version()}",
     }
     analyses = Analyses(
-        spectrum, scaled, loadings, scaled_loadings, filter_index, linear,
+        spectrum, scaled, loadings, scaled_loadings, texture, texture_loadings, dc,
+        filter_index, linear,
         syn_scores, nov_scores, points, path_fits(points), context,
     )  # fmt: skip
     return analyses, models
+
+
+def _texture_pca(x: np.ndarray, fs) -> tuple[Spectrum, LoadingSummary, tuple[str, ...]]:
+    """PCA of the features without the filters whose kernel sum is non-zero (brightness)."""
+    from grasp_sim.vision import FILTERS, feature_filter_index, feature_offsets
+
+    def dc_gain(f: str) -> float:  # kernel sum relative to its size (float32 zero sums ~1e-8)
+        k = FILTERS[f].kernel.astype(np.float64)
+        return abs(k.sum()) / np.abs(k).sum()
+
+    dc = tuple(f for f in fs.filters if dc_gain(f) > 1e-4)
+    kept = [f for f in fs.filters if f not in dc]
+    index = feature_filter_index(fs)
+    keep = np.isin(index, [fs.filters.index(f) for f in kept])
+    remap = np.array([kept.index(f) if f in kept else -1 for f in fs.filters])[index[keep]]
+    spectrum = eigen_spectrum(x[:, keep], energy=paper.PCA_ENERGY)
+    groups = [FILTERS[f].group for f in kept]
+    summary = loading_summary(spectrum, remap, feature_offsets(fs)[keep], kept, groups)
+    return spectrum, summary, dc
 
 
 def _describe(ds) -> dict:
@@ -495,13 +523,18 @@ def _edges_among(summary: LoadingSummary, names: list[str]) -> int:
 def pca_table(a: Analyses) -> figures.Table:
     """Figure 1 and 2's numbers beside the paper's (raw and standardised features)."""
     rows = []
-    for label, sp, ld in (("raw", a.spectrum, a.loadings), ("std", a.scaled, a.scaled_loadings)):
+    variants = (
+        ("raw", a.spectrum, a.loadings),
+        ("std", a.scaled, a.scaled_loadings),
+        ("texture", a.texture, a.texture_loadings),
+    )
+    for label, sp, ld in variants:
         top = _top_filters(ld)
         ref = label == "raw"
         rows += [
             (f"eigenvectors for 99% energy ({label})", sp.n_energy, 9 if ref else None),
             (f"energy in the first eigenvector ({label})", float(sp.cumulative_energy[0]), None),
-            (f"R² of |e1| on filter, period-20 pattern ({label})", ld.first_filter_r2, None),
+            (f"R² of abs(e1) on filter, period pattern ({label})", ld.first_filter_r2, None),
             (f"heaviest six filters ({label})", ", ".join(top),
              "six edge filters" if ref else None),
             (f"edge filters among them ({label})", _edges_among(ld, top), 6 if ref else None),
@@ -513,8 +546,10 @@ def pca_table(a: Analyses) -> figures.Table:
     rows.append(("feature vectors analysed", a.spectrum.n_samples, None))
     note = (
         "raw: mean-subtracted, unscaled features, as in the paper; std: each feature scaled "
-        f"to unit variance. Loadings over the top {a.loadings.n_eigenvectors} (raw) / "
-        f"{a.scaled_loadings.n_eigenvectors} (std) eigenvectors (those for 99%, at most 30), "
+        "to unit variance; texture: raw without the filters whose kernel sums to non-zero "
+        f"({', '.join(a.dc_filters)}: its energy is the squared local brightness). Loadings "
+        f"over the top {a.loadings.n_eigenvectors} / {a.scaled_loadings.n_eigenvectors} / "
+        f"{a.texture_loadings.n_eigenvectors} eigenvectors (those for 99%, at most 30), "
         "eigenvalue-weighted. Blank: the paper gives no number."
     )
     return figures.Table(
@@ -618,7 +653,9 @@ def write_tables(out: Path, a: Analyses, acc: AccuracySettings) -> dict[Path, ob
 def write_figures(out: Path, a: Analyses, models, novel, acc: AccuracySettings) -> list[Path]:
     """Writes every PNG; returns their paths."""
     paths = [
-        figures.plot_spectrum(a.spectrum, out / "fig1_spectrum.png", scaled=a.scaled),
+        figures.plot_spectrum(
+            a.spectrum, out / "fig1_spectrum.png", scaled=a.scaled, texture=a.texture
+        ),
         figures.plot_eigenvector(a.spectrum, a.loadings, a.filter_index,
                                  out / "fig2_eigenvector.png"),
         figures.plot_confusions(a.linear, out / "lda_confusion.png"),
@@ -671,7 +708,9 @@ def plot_examples(models, novel, path: Path, wanted=("bottle", "hammer")) -> Pat
         good = np.argwhere(models["full"].probability_map(image) >= 0.98)
         row[0].imshow(image)
         row[0].plot(good[:, 1], good[:, 0], "k.", ms=1)
-        row[0].set_title(f"{novel.entries[i]['class']}: full, P ≥ 0.98 (black)", fontsize=9)
+        row[0].set_title(
+            f"{novel.entries[i]['class']}: full, P ≥ 0.98 (black, {len(good)} px)", fontsize=9
+        )
         for ax, h in zip(row[1:], HYPS, strict=True):
             v, u = top_pixels(models[h].logit_map(image), 1)[0]
             on = bool(novel.mask(i)[v, u])
@@ -719,6 +758,7 @@ def headline_numbers(a: Analyses) -> dict:
     return {
         "pca": pca(a.spectrum, a.loadings),
         "pca_standardized": pca(a.scaled, a.scaled_loadings),
+        "pca_texture": {**pca(a.texture, a.texture_loadings), "without": list(a.dc_filters)},
         "lda": {
             "lda": a.linear.lda.matrix.tolist(),
             "logistic": a.linear.logistic.matrix.tolist(),

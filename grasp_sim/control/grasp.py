@@ -33,7 +33,11 @@ class GraspSettings:
         move_s: Home (or wherever the arm is) to the pre-grasp.
         approach_s: Straight approach from the pre-grasp to the grasp pose.
         approach_waypoints: IK points along the straight approach.
-        close_s: Time given to the fingers to close fully.
+        close_ramp_s: The close command ramps from the pre-shape to fully closed over this
+            time (about the real hand's closing time) in ``close_ramp_steps`` steps:
+            fingers that reach the object slowly do not kick a light one away.
+        close_ramp_steps: Steps of that ramp.
+        close_s: Then the fully closed command is held this long before the lift.
         lift_m: Height the hand rises after closing [m] (at least 0.10 by the task).
         lift_s: Duration of the lift.
         hold_s: Hold at the top before judging.
@@ -60,9 +64,9 @@ class GraspSettings:
     move_s: float = 1.0
     approach_s: float = 0.5
     approach_waypoints: int = 4
-    close_s: float = 0.6
-    close_ramp_s: float = 0.0
+    close_ramp_s: float = 0.8
     close_ramp_steps: int = 8
+    close_s: float = 0.2
     lift_m: float = 0.12
     lift_s: float = 0.6
     hold_s: float = 2.0

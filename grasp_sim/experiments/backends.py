@@ -111,8 +111,13 @@ def run_process(
     settings: Mapping[str, Any],
     workers: int,
     timeout_s: float,
+    output: str | os.PathLike | None = None,
 ) -> Iterator[dict[str, Any]]:
     """Runs trials on a local pool of ``workers`` processes; yields records as they finish.
+
+    Args:
+        output: A file the workers' stdout and stderr (warnings, simulator messages) are
+            appended to, keeping the terminal to the progress bar; None keeps them.
 
     Pebble's pool, unlike the standard library's, kills and replaces one worker whose task
     runs past its timeout or dies, without breaking the rest of the pool. Workers are
@@ -123,7 +128,12 @@ def run_process(
     from pebble import ProcessExpired, ProcessPool
 
     with _environ(WORKER_ENV):
-        pool = ProcessPool(max_workers=workers, context=multiprocessing.get_context("spawn"))
+        pool = ProcessPool(
+            max_workers=workers,
+            context=multiprocessing.get_context("spawn"),
+            initializer=None if output is None else _redirect_output,
+            initargs=() if output is None else (os.fspath(output),),
+        )
         try:
             futures = {
                 pool.schedule(execute_trial, args=(trial_fn, t, settings), timeout=timeout_s): t
@@ -305,6 +315,14 @@ def _extra_sys_path() -> list[str]:
         for p in sys.path
         if p and os.path.isdir(p) and not any(p.startswith(pre) for pre in prefixes)
     ]
+
+
+def _redirect_output(path: str) -> None:
+    # At the file-descriptor level, so C libraries' messages (MuJoCo, EGL) follow too.
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
 
 
 @contextlib.contextmanager

@@ -1,9 +1,10 @@
 """Runs an experiment's grid into an output folder: resumable, append-only, crash-safe.
 
 The folder holds ``experiment.json`` (the config, so a folder of another experiment is
-refused before any trial) and ``trials.jsonl`` (one episode record a line, appended and
-fsync'ed as each trial finishes). A kill at any moment loses at most the trials in flight;
-a half-written last line is dropped on resume.
+refused before any trial), ``trials.jsonl`` (one episode record a line, appended and
+fsync'ed as each trial finishes) and ``workers.log`` (what the workers printed). A kill
+at any moment loses at most the trials in flight; a half-written last line is dropped on
+resume.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from grasp_sim.experiments.config import ExperimentConfig, Trial, parse_config, 
 
 EXPERIMENT_FILE = "experiment.json"
 LOG_FILE = "trials.jsonl"
+WORKER_OUTPUT_FILE = "workers.log"  # what the process backend's workers print
 FORMAT = "grasp_sim.experiment/1"
 
 OnRecord = Callable[[Mapping[str, Any], int, int], None]
@@ -97,7 +99,7 @@ def run_experiment(
     count, total = len(plan) - len(todo), len(plan)
     if todo:
         records = _run_backend(
-            todo, config=config, backend=backend, workers=workers, address=address
+            todo, config=config, out_dir=out_dir, backend=backend, workers=workers, address=address
         )
         with contextlib.closing(records), open_log(out_dir) as log:
             for record in records:
@@ -264,6 +266,7 @@ def _run_backend(
     todo: list[Trial],
     *,
     config: ExperimentConfig,
+    out_dir: Path,
     backend: str,
     workers: int | None,
     address: str | None,
@@ -271,7 +274,9 @@ def _run_backend(
     common = dict(trial_fn=config.trial_fn, settings=config.settings(), timeout_s=config.timeout_s)
     if backend == "ray":
         return backends.run_ray(todo, workers=workers, address=address, **common)
-    return backends.run_process(todo, workers=workers or 1, **common)
+    return backends.run_process(
+        todo, workers=workers or 1, output=out_dir / WORKER_OUTPUT_FILE, **common
+    )
 
 
 def _write_json_atomic(path: Path, data: Mapping[str, Any]) -> None:

@@ -69,7 +69,8 @@ def draw_scene(obj: ObjectSpec, rng: np.random.Generator, settings: SceneSetting
     offset = rng.uniform(-1, 1, 2) * np.asarray(s.workspace_half_extent)
     yaw = math.radians(rng.uniform(*s.yaw_range_deg))
     jitter = cameras.jitter_transform(rng, s.camera_jitter_m, s.camera_jitter_deg)
-    pos = np.array([*(layout.WORKSPACE_CENTER[:2] + offset), layout.TABLE_TOP_Z + PLACE_GAP_M])
+    xy = layout.WORKSPACE_CENTER[:2] + offset if s.object_xy is None else np.asarray(s.object_xy)
+    pos = np.array([*xy, layout.TABLE_TOP_Z + PLACE_GAP_M])
     pos[2] -= min(float(h.vertices[:, 2].min()) for p in obj.parts for h in p.hulls)
     if s.randomize_lighting:
         headlight = (rng.uniform(0.2, 0.45), rng.uniform(0.15, 0.45))

@@ -32,6 +32,8 @@ class SceneSettings:
         with_robot: Attach the WAM + BarrettHand (``grasp_sim.world.robot.build_robot``).
         width, height: Stereo image size [px]; the field of view stays 66 deg.
         workspace_half_extent: Object x/y offset range [m] around layout.WORKSPACE_CENTER.
+        object_xy: Fixed object position (x, y) on the table [m], world frame, instead of
+            the drawn offset (the draw still happens, so the rest of the scene is unchanged).
         yaw_range_deg: Object yaw range [deg], uniform.
         randomize_lighting: Draw light directions and intensities from the rng.
         randomize_colors: Draw object and table colours from the rng (else fixed defaults).
@@ -45,6 +47,7 @@ class SceneSettings:
     width: int = layout.IMAGE_WIDTH
     height: int = layout.IMAGE_HEIGHT
     workspace_half_extent: tuple[float, float] = tuple(layout.WORKSPACE_HALF_EXTENT)
+    object_xy: tuple[float, float] | None = None
     yaw_range_deg: tuple[float, float] = (-180.0, 180.0)
     randomize_lighting: bool = True
     randomize_colors: bool = True
@@ -282,6 +285,9 @@ def build_scene(
         frame.quat = layout.ARM_BASE_QUAT
 
     model = mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())
+    # An attached model's <option> (the WAM's) overrides the scene's on merge; the scene's
+    # settings are what the caller asked for.
+    model.opt.timestep = s.timestep
     data = mujoco.MjData(model)
     body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
     visual = [
