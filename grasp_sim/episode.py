@@ -172,7 +172,11 @@ def _replace(base, overrides: Mapping[str, Any], what: str):
     values = {}
     for key, value in overrides.items():
         default = getattr(base, key)
-        values[key] = tuple(value) if isinstance(default, tuple) else value
+        if dataclasses.is_dataclass(default) and isinstance(value, Mapping):
+            value = _replace(default, value, f"{what}.{key}")  # e.g. grasp.approach
+        elif isinstance(default, tuple):
+            value = tuple(value)
+        values[key] = value
     return dataclasses.replace(base, **values)
 
 

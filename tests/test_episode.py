@@ -106,3 +106,12 @@ def test_failure_codes_are_recorded(settings, failure):
     rec = run_trial({"object": "box", "features": "oracle", "seed": 0, "settings": settings})
     assert rec["success"] is False
     assert rec["failure"] == failure
+
+
+def test_nested_grasp_settings_reach_the_approach():
+    """A [episode.grasp.approach] table overrides the nested approach settings."""
+    s = EpisodeSettings.from_dict({"grasp": {"hold_s": 1.5, "approach": {"standoff_m": 0.12}}})
+    g = s.grasp_settings()
+    assert g.hold_s == 1.5 and g.approach.standoff_m == 0.12
+    with pytest.raises(ConfigError, match="grasp.approach"):
+        EpisodeSettings.from_dict({"grasp": {"approach": {"standof": 0.1}}})

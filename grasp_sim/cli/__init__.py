@@ -46,7 +46,11 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """Builds the full parser from every command module present."""
-    parser = _Parser(prog="grasp-sim", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="grasp-sim",
+        description="grasp_sim: vision-based grasping of novel objects, simulated headless "
+        "(MuJoCo Barrett WAM + BarrettHand, Bumblebee-2-like stereo head).",
+    )
     from grasp_sim import __version__
 
     parser.add_argument("--version", action="version", version=f"grasp-sim {__version__}")
