@@ -290,27 +290,33 @@ def workspace_roi(rig, half_extent_xy, margin_m: float, height_m: float) -> np.n
     return _polygon_mask(rig, box) & _polygon_mask(rig, table)
 
 
-def _true_surface_point(rig, depth: np.ndarray, u: int, v: int, snap_px: int):
-    """The true surface point that a pick at (u, v) aims at, from the rendered depth.
+SNAP_SURFACE_TOL_M = 0.012  # [m] depth spread of "one surface": ~1.5 px of disparity at 0.7 m
 
-    With ``snap_px`` > 0 it is the nearest surface within that radius (the rule the stereo
-    uses for a pick that sits just off a silhouette); else the pixel's own depth.
-    Returns None when no finite depth is there.
+
+def _true_surface_point(rig, depth: np.ndarray, u: int, v: int, snap_px: int):
+    """The true point that a pick at (u, v) aims at, from the rendered depth.
+
+    The stereo triangulates the pick pixel's own ray; with ``snap_px`` > 0 it takes the
+    depth of the nearest surface within that radius (for a pick just off a silhouette).
+    The true point follows the same rule with the rendered depth: the pixel's ray at the
+    median depth of the window's pixels within ``SNAP_SURFACE_TOL_M`` of the nearest one.
+    So the recorded error measures the stereo's depth, not the snapping. Returns None
+    when no finite depth is there.
     """
     h, w = depth.shape
-    v0, v1, u0, u1 = (
-        max(0, v - snap_px),
-        min(h, v + snap_px + 1),
-        max(0, u - snap_px),
-        min(w, u + snap_px + 1),
+    r = max(0, int(snap_px))
+    patch = depth[max(0, v - r) : min(h, v + r + 1), max(0, u - r) : min(w, u + r + 1)]
+    patch = patch[np.isfinite(patch) & (patch > 0)]
+    if patch.size == 0:
+        return None
+    z = (
+        float(np.median(patch[patch <= patch.min() + SNAP_SURFACE_TOL_M]))
+        if r
+        else float(depth[v, u])
     )
-    patch = np.where(np.isfinite(depth[v0:v1, u0:u1]), depth[v0:v1, u0:u1], np.inf)
-    i = np.unravel_index(int(np.argmin(patch)), patch.shape)
-    z = float(patch[i])
     if not np.isfinite(z) or z <= 0:
         return None
-    uv = np.array([[u0 + i[1], v0 + i[0]]], float)
-    return rig.backproject(uv, np.array([z]), "left")[0]
+    return rig.backproject(np.array([[u, v]], float), np.array([z]), "left")[0]
 
 
 def check_source(features: str) -> str:
