@@ -58,6 +58,7 @@ def test_report_files_hold_the_tallies(tmp_path):
     assert (full["trials"], full["successes"], full["errors"]) == ("8", "7", "1")
     assert full["fail_missed"] == "1" and full["fail_error"] == "1"
     assert float(full["median_total_s"]) == pytest.approx(2.5)
+    assert full["grasp_point_error_mm_median"] == ""  # the log has no triangulated points
     image = matplotlib.image.imread(tmp_path / "success.png")
     assert image.ndim == 3 and image.shape[0] > 200 and image.shape[1] > 400
 

@@ -98,3 +98,17 @@ def test_summarize_leaves_errors_out_of_rates():
     assert (tally.successes, tally.trials, tally.errors) == (1, 1, 1)
     assert tally.failures == {"error": 1}
     assert summarize(records).failure_codes == ("error",)
+
+
+def test_summarize_grasp_point_and_ik_errors_in_mm():
+    """Point errors are tallied in mm over the trials that have one; IK errors likewise."""
+    errors_m = [0.001, 0.002, 0.003, 0.004, None]
+    records = [
+        {**_record("mug", "full", True), "grasp_point_error_m": e, "ik_pos_err_m": 1e-5}
+        for e in errors_m
+    ]
+    tally = summarize(records).overall["full"]
+    assert tally.point_errors == 4
+    assert tally.point_error_median_mm == pytest.approx(2.5)
+    assert tally.point_error_p90_mm == pytest.approx(3.7)
+    assert tally.ik_error_median_mm == pytest.approx(0.01)

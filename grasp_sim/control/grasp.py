@@ -76,6 +76,10 @@ class GraspSettings:
     max_angular_speed: float = 200.0
     top_turns_deg: tuple[float, ...] = (0.0, 90.0, 45.0)
     test_lift_m: float = 0.03
+    top_shift_m: float = 0.03
+    top_side_shift_m: float = 0.015
+    top_max_shifts: int = 3
+    top_max_tries: int = 8
     joint_noise_rad: float = 0.0
     ik: IKSettings = DEFAULT_IK
     approach: ApproachSettings = DEFAULT_APPROACH
@@ -255,20 +259,27 @@ def execute_grasp(
     def touches(f: str) -> bool:
         return hand.body_contacts(model, data, finger[f], body) > 0
 
-    def reach_and_close(p: GraspPlan, q_from: np.ndarray, careful: bool = False) -> bool:
+    def touching_fingers() -> frozenset[str]:
+        return frozenset(f for f in finger if touches(f))
+
+    def reach_and_close(p: GraspPlan, q_from: np.ndarray, careful: bool = False) -> frozenset:
         """Joint move to the pre-grasp, straight approach, close fully.
 
-        With ``careful`` the approach stops (and False is returned, hand still open) as soon
-        as a finger touches the object: from above that means a finger came down on it.
+        With ``careful`` the approach stops, hand still open, as soon as a finger touches
+        the object: from above that means a finger came down on it.
+
+        Returns:
+            The fingers touching the object where a careful approach stopped; empty if
+            the hand reached the grasp pose and closed.
         """
         runner.run(settings.move_s, smooth(q_from, p.pregrasp), p.preshape, p.spread)
-        stop = (lambda: touches("f1") or touches("f2") or touches("f3")) if careful else None
+        stop = (lambda: bool(touching_fingers())) if careful else None
         qa = p.pregrasp
         for qb in p.approach:
             # Linear in joint space between close IK points: a straight line in space.
             step = settings.approach_s / len(p.approach)
             if not runner.run(step, line(qa, qb), p.preshape, p.spread, stop):
-                return False
+                return touching_fingers() or frozenset(finger)
             qa = qb
         # Close on a ramp: fingers that reach the object slowly do not kick it away.
         start = np.asarray(p.preshape, dtype=float)
@@ -277,50 +288,97 @@ def execute_grasp(
             c = start + (1.0 - start) * i / n
             runner.run(settings.close_ramp_s / n, hold(p.grasp), c, p.spread)
         runner.run(settings.close_s, hold(p.grasp), 1.0, p.spread)
-        return True
+        return frozenset()
 
     def straddled() -> bool:
         return touches("f1") and touches("f2")
 
-    def attempt(p: GraspPlan, q_from: np.ndarray, final: bool) -> np.ndarray | None:
+    def attempt(p: GraspPlan, q_from: np.ndarray, final: bool):
         """One approach and close. A try that is not the final one approaches carefully
         and ends with a test lift (a pinch on a box's edges holds on the table, not in
         the air); if it fails the hand opens and backs off to the pre-grasp.
 
         Returns:
-            The joint vector the lift goes on from, or None for a try given up.
+            (the joint vector the lift goes on from, or None for a try given up; the
+            fingers that came down on the object during a careful approach; the fingers
+            touching it after the close).
         """
         if final:
             reach_and_close(p, q_from)
-            return p.grasp
-        if reach_and_close(p, q_from, careful=True) and straddled():
+            return p.grasp, frozenset(), frozenset()
+        landed = reach_and_close(p, q_from, careful=True)
+        closed = frozenset() if landed else touching_fingers()
+        if not landed and straddled():
             frac = settings.test_lift_m / settings.lift_m
             q_test = p.grasp + (p.lift - p.grasp) * frac
             runner.run(2 * frac * settings.lift_s, smooth(p.grasp, q_test), 1.0, p.spread)
             if straddled():
-                return q_test
+                return q_test, landed, closed
         here = data.qpos[h.qpos].copy()
         runner.run(settings.close_s / 2, hold(here), 0.0, p.spread)
         runner.run(settings.approach_s, line(here, p.pregrasp), 0.0, p.spread)
-        return None
+        return None, landed, closed
 
-    tries = [plan]
-    if plan.from_above:
-        t_ik = time.perf_counter()
-        for turn in settings.top_turns_deg[1:]:
-            turned = _plan(target_world, settings, turn_deg=turn, seed=plan.pregrasp)
-            if turned.reachable:
-                tries.append(turned)
-        ik_s += time.perf_counter() - t_ik
+    def top_tries():
+        """(turn, shift) of the tries from above, one by one, as the last try's touches say.
+
+        Each hand turn is tried first at the guess of the object's middle. When only
+        F1/F2 or only the thumb came down on the object, it lies further that way: the
+        same turn is tried again shifted ``top_shift_m`` towards it (never back: fingers
+        on both sides mean the object is too long across this turn). When the hand
+        closed with only one of F1 and F2 on the object, it lies to that finger's side:
+        the turn is tried again shifted ``top_side_shift_m`` that way. At most
+        ``top_max_shifts`` shifted tries per turn; a close that held only on the table
+        goes on to the next turn.
+        """
+        for turn in settings.top_turns_deg:
+            shift, side = np.zeros(2), 0
+            for _ in range(settings.top_max_shifts + 1):
+                landed, closed = yield (turn, shift.copy())
+                if landed:
+                    f1f2, f3 = bool(landed & {"f1", "f2"}), "f3" in landed
+                    new_side = 1 if f1f2 and not f3 else -1 if f3 and not f1f2 else 0
+                    if new_side == 0 or new_side == -side:
+                        break
+                    side = new_side
+                    shift[0] += side * settings.top_shift_m
+                    if len(landed) == 1 and not f3:  # one of F1/F2: that side too
+                        shift[1] += (1 if "f1" in landed else -1) * settings.top_side_shift_m
+                elif len(closed & {"f1", "f2"}) == 1:
+                    shift[1] += (1 if "f1" in closed else -1) * settings.top_side_shift_m
+                else:
+                    break
+
     try:
         q_from = data.qpos[h.qpos].copy()
-        for k, p in enumerate(tries):
-            plan, attempts = p, k + 1
-            ik_err = max(ik_err, p.ik_pos_err_m)
-            lift_from = attempt(p, q_from, final=k == len(tries) - 1)
-            if lift_from is not None:
-                break
-            q_from = p.pregrasp
+        if not plan.from_above:
+            lift_from, *_ = attempt(plan, q_from, final=True)
+        else:
+            first, lift_from = plan, None
+            gen = top_tries()
+            nxt = next(gen)
+            while nxt is not None and attempts <= settings.top_max_tries:
+                turn, shift = nxt
+                t_ik = time.perf_counter()
+                p = first if (turn, *shift) == (settings.top_turns_deg[0], 0, 0) else _plan(
+                    target_world, settings, turn_deg=turn, shift_m=shift, seed=first.pregrasp
+                )
+                ik_s += time.perf_counter() - t_ik
+                if p.reachable:
+                    plan = p
+                    ik_err = max(ik_err, p.ik_pos_err_m)
+                    lift_from, landed, closed = attempt(p, q_from, final=False)
+                    if lift_from is not None:
+                        break
+                    q_from = p.pregrasp
+                    attempts += 1
+                try:
+                    nxt = gen.send((landed, closed) if p.reachable else ({"f1", "f3"}, set()))
+                except StopIteration:
+                    nxt = None
+            if lift_from is None:  # nothing held: a last, blind try at the first guess
+                plan = first
+                lift_from, *_ = attempt(first, q_from, final=True)
         runner.run(settings.lift_s, smooth(lift_from, plan.lift), 1.0, plan.spread)
         lifted, _ = held()
         runner.run(settings.hold_s, hold(plan.lift), 1.0, plan.spread)

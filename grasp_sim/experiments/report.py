@@ -97,6 +97,16 @@ def format_markdown(summary: Summary) -> str:
         [fs] + [str(summary.overall[fs].failures.get(code, 0)) for code in summary.failure_codes]
         for fs in summary.features
     ]
+    errors = [
+        [
+            t.features,
+            str(t.point_errors),
+            _mm(t.point_error_median_mm),
+            _mm(t.point_error_p90_mm),
+            _mm(t.ik_error_median_mm, digits=3),
+        ]
+        for t in (summary.overall[fs] for fs in summary.features)
+    ]
     timings = [
         [fs] + [_seconds(summary.overall[fs].median_s.get(stage, math.nan)) for stage in STAGES]
         for fs in summary.features
@@ -124,6 +134,13 @@ def format_markdown(summary: Summary) -> str:
         if summary.failure_codes
         else "No failures.",
         "",
+        "## Grasp-point and IK errors [mm]",
+        "",
+        "Distance of the triangulated grasp point from the true surface point, over the trials"
+        " that triangulated one; the IK position error of the planned grasp pose.",
+        "",
+        _markdown_table(["features", "points", "median", "p90", "IK median"], errors),
+        "",
         "## Median time per stage [s]",
         "",
         _markdown_table(["features", *STAGES], timings),
@@ -145,6 +162,9 @@ def write_csv(summary: Summary, path: Path) -> None:
         "diff_vs_full",
         "p_fisher_vs_full",
         "errors",
+        "grasp_point_error_mm_median",
+        "grasp_point_error_mm_p90",
+        "ik_pos_err_mm_median",
         *(f"fail_{code}" for code in summary.failure_codes),
         *(f"median_{stage}" for stage in STAGES),
     ]
@@ -167,6 +187,9 @@ def write_csv(summary: Summary, path: Path) -> None:
                     _num(t.diff_vs_full),
                     _num(t.p_vs_full),
                     t.errors,
+                    _num(t.point_error_median_mm),
+                    _num(t.point_error_p90_mm),
+                    _num(t.ik_error_median_mm),
                     *(t.failures.get(code, 0) for code in summary.failure_codes),
                     *(_num(t.median_s.get(stage, math.nan)) for stage in STAGES),
                 ]
@@ -242,6 +265,10 @@ def _p(p: float) -> str:
 
 def _seconds(x: float) -> str:
     return "-" if math.isnan(x) else f"{x:.3f}"
+
+
+def _mm(x: float, digits: int = 1) -> str:
+    return "-" if math.isnan(x) else f"{x:.{digits}f}"
 
 
 def _num(x: float) -> str:

@@ -74,6 +74,10 @@ class Tally:
         diff_vs_full: Success rate minus that of ``full`` on the same objects (nan if none).
         p_vs_full: Two-sided Fisher p-value against ``full`` (nan if none).
         median_s: Median seconds of each stage over the trials that ran to an outcome.
+        point_errors: Trials with a triangulated grasp point (``grasp_point_error_m`` set).
+        point_error_median_mm: Median distance of that point from the true surface point [mm].
+        point_error_p90_mm: Its 90th percentile [mm].
+        ik_error_median_mm: Median IK position error (``ik_pos_err_m``) where recorded [mm].
     """
 
     object: str
@@ -87,6 +91,10 @@ class Tally:
     diff_vs_full: float = math.nan
     p_vs_full: float = math.nan
     median_s: Mapping[str, float] = field(default_factory=dict)
+    point_errors: int = 0
+    point_error_median_mm: float = math.nan
+    point_error_p90_mm: float = math.nan
+    ik_error_median_mm: float = math.nan
 
     @property
     def rate(self) -> float:
@@ -164,6 +172,8 @@ def _tally(
         if done and ref_done:
             diff = successes / len(done) - ref_successes / len(ref_done)
             p = fisher_p(successes, len(done), ref_successes, len(ref_done))
+    point_mm = 1000.0 * np.array(_values(done, "grasp_point_error_m"), dtype=float)
+    ik_mm = 1000.0 * np.array(_values(done, "ik_pos_err_m"), dtype=float)
     return Tally(
         object=obj,
         features=fs,
@@ -176,7 +186,15 @@ def _tally(
         diff_vs_full=diff,
         p_vs_full=p,
         median_s=_medians(done),
+        point_errors=len(point_mm),
+        point_error_median_mm=float(np.median(point_mm)) if len(point_mm) else math.nan,
+        point_error_p90_mm=float(np.percentile(point_mm, 90)) if len(point_mm) else math.nan,
+        ik_error_median_mm=float(np.median(ik_mm)) if len(ik_mm) else math.nan,
     )
+
+
+def _values(records: list[Mapping[str, Any]], key: str) -> list[float]:
+    return [r[key] for r in records if r.get(key) is not None]
 
 
 def _medians(records: list[Mapping[str, Any]]) -> dict[str, float]:

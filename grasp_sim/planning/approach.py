@@ -107,7 +107,10 @@ def approach_rotation(grip: str = "pinch", from_above: bool = False) -> np.ndarr
 
 
 def grasp_poses(
-    target_world: np.ndarray, settings: ApproachSettings = DEFAULT_APPROACH, turn_deg: float = 0.0
+    target_world: np.ndarray,
+    settings: ApproachSettings = DEFAULT_APPROACH,
+    turn_deg: float = 0.0,
+    shift_m: tuple[float, float] = (0.0, 0.0),
 ) -> GraspPoses:
     """Pre-grasp and grasp poses for a grasp point on the object's right-hand surface.
 
@@ -118,6 +121,10 @@ def grasp_poses(
         turn_deg: For a grasp from above, turn the hand this far about the vertical
             (0: the fingers close across x, 90: across y), for the later tries on a flat
             object that did not fit the first way. No effect on a grasp from the side.
+        shift_m: For a grasp from above, move the grasp centre this far (along, across)
+            the closing direction [m]: along towards F1/F2 (positive) or the thumb F3
+            (negative), across towards F1 (positive) or F2, for a later try after the
+            fingers' touches placed the object. No effect on a grasp from the side.
 
     Returns:
         GraspPoses, tool frame in the world.
@@ -131,7 +138,8 @@ def grasp_poses(
         c, si = np.cos(np.radians(turn_deg)), np.sin(np.radians(turn_deg))
         R = np.array([[c, -si, 0.0], [si, c, 0.0], [0.0, 0.0, 1.0]]) @ R
     if from_above:
-        centre = p + [*s.top_offset_m, 0.0]
+        # Tool x points from F3 towards F1/F2, tool y from F2 towards F1.
+        centre = p + [*s.top_offset_m, 0.0] + R[:, :2] @ np.asarray(shift_m, dtype=float)
         centre[2] = layout.TABLE_TOP_Z + s.top_clearance_m + FINGERTIP_REACH_M
     else:
         centre = p + R[:, 2] * s.depth_m

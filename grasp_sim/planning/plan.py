@@ -57,6 +57,7 @@ def plan_grasp(
     lift_m: float = 0.12,
     approach_points: int = 4,
     turn_deg: float = 0.0,
+    shift_m: tuple[float, float] = (0.0, 0.0),
     seed: np.ndarray = HOME_QPOS,
 ) -> GraspPlan:
     """IK for the pre-grasp, the points of the straight approach, and the lift.
@@ -68,12 +69,13 @@ def plan_grasp(
         lift_m: Rise of the lift pose above the grasp pose [m].
         approach_points: IK points along the straight approach (the last is the grasp).
         turn_deg: Turn of the hand for a later try from above (see ``grasp_poses``).
+        shift_m: Shift of the hand for a later try from above (see ``grasp_poses``).
         seed: IK start of the pre-grasp [rad].
 
     Returns:
         GraspPlan (``reachable`` False, no waypoints, if any solve did not converge).
     """
-    poses = grasp_poses(target_world, approach, turn_deg)
+    poses = grasp_poses(target_world, approach, turn_deg, shift_m)
     targets = []
     for k in range(approach_points + 1):
         T = poses.pregrasp.copy()

@@ -5,17 +5,29 @@ map is ``bias + sum_f corr(E_f, Theta_f)``: each energy map correlated (cv2.filt
 filter's window of weights. The scale features of ``saxena`` add ``sum_f theta[l, f] E^l_f``
 computed at low resolution and read at (v >> l, u >> l).
 
-Speed (numbers: ``grasp-sim bench classify``): the image is swept in strips of rows so that
-a strip's response, energy and correlation buffers stay in cache; the buffers live in a
-per-thread workspace reused across images; separable kernels run as two 1-D passes; each
-left-right mirror pair of Nevatia-Babu masks comes from its symmetric and antisymmetric parts
-(fewer taps); energies are taken in place and the correlations accumulate into the output.
+Speed (numbers: ``grasp-sim bench classify``). OpenCV's cost is mostly per pass, not per tap
+(one 5-tap 1-D pass costs a third of a 5x5 pass, and cv2.sepFilter2D costs 1.5 times two
+1-D cv2.filter2D passes), so the plan minimises passes:
+
+* every separable response is two 1-D passes, and responses whose row (or column) factors
+  are equal up to scale share the first pass (Laws' 9 masks need 3 + 9 passes, the Sobel
+  pairs share their smoothing);
+* each left-right mirror pair of Nevatia-Babu masks comes from its symmetric and
+  antisymmetric parts S and A; a part that is another filter of the set plus a rank-one
+  rest (A of nb30 is nb0 plus one outer product) reuses that filter's passes;
+* with squared energy a pair needs only S^2 + A^2 and S A (see ``_Workspace``);
+* the image is swept in strips of rows so a strip's buffers stay in cache, and every call of
+  the strip loop (its views, kernels and buffers) is planned once per feature set and image
+  size, so a map is a flat list of OpenCV calls.
+
 About 60% of the time is the window correlations (F x window^2 multiply-adds a pixel).
 """
 
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -28,12 +40,14 @@ from grasp_sim.vision.features import (
     prepare_image,
     scale_planes,
 )
-from grasp_sim.vision.filters import DEFAULT_ENERGY, Energy, get_energy
+from grasp_sim.vision.filters import DEFAULT_ENERGY, Energy, Filter, get_energy
 from grasp_sim.vision.image import to_unit
 
 # Pixels per strip: its few float32 buffers then fit in a core's L2 cache (measured on
 # 640x480: 124-row strips beat whole-image passes by 5-25%, noisy; 2 MB L2 per core).
 _STRIP_PIXELS = 80_000
+# A factorisation is used only where it reproduces the kernel to float32 rounding.
+_EXACT_RTOL = 1e-6
 
 
 def window_kernels(fs: FeatureSet, theta: np.ndarray) -> np.ndarray:
@@ -73,9 +87,10 @@ def dense_logit_map(
         raise ValueError(f"theta must have shape ({fs.dim},), got {theta.shape}")
     height, width = image.shape[:2]
     out = np.empty((height, width), dtype=np.float32)
-    workspace = _workspace(fs, height, width)
     channels = channels8(image, fs)
-    workspace.window_logits(out, channels, window_kernels(fs, theta), energy, bias)
+    _workspace(fs, height, width, energy).window_logits(
+        out, channels, window_kernels(fs, theta), bias
+    )
     if fs.scales:
         _add_scale_logits(out, scale_planes(channels, fs), fs, theta, energy)
     return out
@@ -107,74 +122,368 @@ def _add_scale_logits(
         cv2.add(out, up[:height, :width], dst=out)
 
 
+# ---------------------------------------------------------------------------------------
+# The plan: each filter response as 1-D passes, shared passes, or one 2-D pass.
+
+
 def _trim(kernel: np.ndarray) -> np.ndarray:
     """Drops all-zero outer row pairs and column pairs (same centre, fewer taps)."""
     while kernel.shape[0] > 1 and not kernel[[0, -1]].any():
         kernel = kernel[1:-1]
     while kernel.shape[1] > 1 and not kernel[:, [0, -1]].any():
         kernel = kernel[:, 1:-1]
-    return np.ascontiguousarray(kernel)
+    return kernel
 
 
-def _mirror_pairs(fs: FeatureSet) -> dict[int, int]:
-    """Filters of ``fs`` whose kernel is another's left-right mirror: {first: second}.
+def _rank_one(kernel: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Exact factors ``(column, row)`` with ``outer(column, row) == kernel``, or None."""
+    peak = np.unravel_index(np.argmax(np.abs(kernel)), kernel.shape)
+    if kernel[peak] == 0:
+        return None
+    row = kernel[peak[0]]
+    col = kernel[:, peak[1]] / kernel[peak]
+    if np.abs(np.outer(col, row) - kernel).max() > _EXACT_RTOL * np.abs(kernel).max():
+        return None
+    return _trim(col[:, None])[:, 0], _trim(row[None, :])[0]
 
-    For such a pair (nb30/nb150, nb60/nb120) both responses come from the column-symmetric
-    part S and the antisymmetric part A, ``S + A`` and ``S - A``; one of the two has zero
-    outer rows or columns, so the pair costs fewer taps than two full 5x5 masks.
+
+@dataclass(frozen=True, eq=False)
+class _Term:
+    """One separable piece ``outer(col, row)`` of a response, on one plane (float64)."""
+
+    plane: str
+    col: np.ndarray
+    row: np.ndarray
+
+
+# A response: a signed sum of separable terms, or one 2-D kernel (float64, trimmed).
+_Response = tuple[tuple[int, _Term], ...] | np.ndarray
+
+
+def _canonical(vector: np.ndarray) -> tuple[tuple, float]:
+    """``(key, scale)`` with ``vector ~ scale * key``: equal keys share a 1-D pass.
+
+    The key is rounded so that factors stored in float32 still match; the pass itself runs
+    with the first user's unrounded vector / scale.
     """
-    bank, pairs, taken = fs.bank, {}, set()
-    for i, a in enumerate(bank):
-        for j in range(i + 1, len(bank)):
-            b = bank[j]
-            if i in taken or j in taken or a.channel != b.channel or a.separable is not None:
+    scale = float(vector[np.argmax(np.abs(vector))])
+    return tuple(np.round(vector / scale, 6) + 0.0), scale
+
+
+def _responses(fs: FeatureSet) -> list[tuple[tuple[int, ...], tuple[_Response, ...]]]:
+    """The energy steps of ``fs``: (filter indices, responses to compute).
+
+    A step is one filter and its response, or a left-right mirror pair (a, b) of 2-D kernels
+    and the responses of its parts S = (a + b) / 2 and A = (a - b) / 2.
+    """
+    bank = fs.bank
+    terms = {
+        i: _Term(f.channel, *(np.asarray(s, dtype=np.float64) for s in f.separable))
+        for i, f in enumerate(bank)
+        if f.separable is not None
+    }
+
+    def response(kernel: np.ndarray, channel: str) -> _Response:
+        factors = _rank_one(kernel)
+        if factors is not None:
+            return ((1, _Term(channel, *factors)),)
+        # Another separable filter of the set plus a rank-one rest reuses that filter's passes.
+        for i, term in terms.items():
+            if term.plane != channel or bank[i].kernel.shape != kernel.shape:
                 continue
-            if a.size == b.size and np.array_equal(b.kernel, a.kernel[:, ::-1]):
-                pairs[i] = j
-                taken |= {i, j}
-    return pairs
+            for sign in (1, -1):
+                rest = _rank_one(kernel - sign * bank[i].kernel.astype(np.float64))
+                if rest is not None:
+                    return ((1, _Term(channel, *rest)), (sign, term))
+        return _trim(kernel)
+
+    steps, paired = [], set()
+    for i, f in enumerate(bank):
+        if i in paired:
+            continue
+        j = _mirror(bank, i, paired) if f.separable is None else None
+        if j is None:
+            kernel = f.kernel.astype(np.float64)
+            steps.append(((i,), (((1, terms[i]),) if i in terms else response(kernel, f.channel),)))
+            continue
+        paired |= {i, j}
+        a, b = f.kernel.astype(np.float64), bank[j].kernel.astype(np.float64)
+        steps.append(((i, j), (response((a + b) / 2, f.channel), response((a - b) / 2, f.channel))))
+    return steps
+
+
+def _mirror(bank: tuple[Filter, ...], i: int, paired: set[int]) -> int | None:
+    """Index of a later unpaired 2-D filter whose kernel is bank[i]'s left-right mirror."""
+    a = bank[i]
+    for j in range(i + 1, len(bank)):
+        b = bank[j]
+        if j in paired or b.separable is not None or b.channel != a.channel:
+            continue
+        if b.size == a.size and np.array_equal(b.kernel, a.kernel[:, ::-1]):
+            return j
+    return None
+
+
+def _first_passes(steps) -> dict[_Term, tuple[str, tuple, float, np.ndarray]]:
+    """Which 1-D pass each term starts with: ``{term: (axis, key, scale, kernel)}``.
+
+    ``kernel`` (the pass's 1-D kernel) times ``scale`` is the term's factor along ``axis``.
+
+    Greedy set cover: the pass shared by most terms first (Laws' row factors, the Sobel
+    smoothing), so the fewest first passes cover all terms.
+    """
+    all_terms = list(
+        {t: None for _, rs in steps for r in rs if isinstance(r, tuple) for _, t in r}
+    )
+    candidates = {}
+    for term in all_terms:
+        for axis, vector in (("row", term.row), ("col", term.col)):
+            key, scale = _canonical(vector)
+            candidates.setdefault((term.plane, axis, key), []).append((term, scale))
+    chosen: dict[_Term, tuple[str, tuple, float, np.ndarray]] = {}
+    while len(chosen) < len(all_terms):
+        (plane, axis, key), users = max(
+            candidates.items(), key=lambda kv: sum(t not in chosen for t, _ in kv[1])
+        )
+        users = [(t, scale) for t, scale in users if t not in chosen]
+        first, scale0 = users[0]
+        kernel = (first.row if axis == "row" else first.col) / scale0
+        for term, scale in users:
+            chosen[term] = (axis, key, scale, kernel)
+        del candidates[(plane, axis, key)]
+    return chosen
+
+
+def _kernel(vector: np.ndarray, axis: str) -> np.ndarray:
+    """A 1-D kernel for cv2.filter2D along ``axis`` ("row": 1 x n, "col": n x 1), float32."""
+    shape = (1, -1) if axis == "row" else (-1, 1)
+    return np.ascontiguousarray(np.asarray(vector, dtype=np.float32).reshape(shape))
+
+
+# ---------------------------------------------------------------------------------------
+# The workspace: buffers and the flat call list for one feature set, image size and energy.
+
+_Call = tuple[Callable, tuple, dict]
+
+
+class _Pool:
+    """Equal-sized float32 buffers handed out and returned as the plan runs (fewer buffers,
+    so a strip's working set stays in cache)."""
+
+    def __init__(self, shape: tuple[int, int]):
+        self.shape, self.buffers, self.free = shape, [], []
+
+    def take(self) -> np.ndarray:
+        if not self.free:
+            self.buffers.append(np.empty(self.shape, dtype=np.float32))
+            return self.buffers[-1]
+        return self.free.pop()
+
+    def give(self, buffer: np.ndarray) -> None:
+        self.free.append(buffer)
 
 
 class _Workspace:
-    """Buffers and a per-filter plan for one feature set and image size, reused across calls.
+    """Buffers and the call list of ``window_logits`` for one feature set, image size and
+    energy, reused across calls: reused buffers spare page faults, and the planned calls keep
+    Python work out of the strip loop.
 
-    Reusing the buffers spares the page faults of fresh allocations on every image, and the
-    plan keeps Python work out of the strip loop.
+    With squared energy a mirror pair (responses S + A and S - A, weights Ta and Tb) needs
+    no sum and difference maps: Ta (S + A)^2 + Tb (S - A)^2 = (Ta + Tb)(S^2 + A^2) + 2 (Ta - Tb) S A.
     """
 
-    def __init__(self, fs: FeatureSet, height: int, width: int):
-        self.fs, self.height, self.width = fs, height, width
+    def __init__(self, fs: FeatureSet, height: int, width: int, energy: Energy):
+        self.fs, self.height, self.width, self.energy = fs, height, width, energy
         r, rk, pad = fs.radius, fs.filter_radius, fs.pad
-        self.r = r
-        self.wide = width + 2 * r  # a strip's energies are needed over the window's reach
-        self.strip = int(np.clip(_STRIP_PIXELS // self.wide, 8, height))
-        self.corr = np.empty((self.strip + 2 * r, self.wide), dtype=np.float32)
-        radii = sorted({f.radius for f in fs.bank})
-        self.responses = {
-            rf: np.empty((3, self.strip + 2 * (r + rf), self.wide + 2 * rf), dtype=np.float32)
-            for rf in radii
-        }
+        self.strip = int(np.clip(_STRIP_PIXELS // (width + 2 * r), 8, height))
         n_channels = 3 if fs.uses_color else 1
         self.ext8 = np.empty((height + 2 * pad, width + 2 * pad), dtype=np.uint8)
         self.planes = {
             name: np.empty((height + 2 * pad, width + 2 * pad), dtype=np.float32)
             for name in ("Y", "Cb", "Cr")[:n_channels]
         }
-        # Steps: (filter indices, plane, radius, first row/column read, kernels). Planes are
-        # extended by rk + r; a filter of radius rf reads only rf + r of that.
-        pairs = _mirror_pairs(fs)
-        self.plan = []
-        for i, f in enumerate(fs.bank):
-            if i in pairs.values():
-                continue
-            step = (self.planes[f.channel], f.radius, rk - f.radius)
-            if i in pairs:
-                j = pairs[i]
-                sym = _trim((f.kernel + fs.bank[j].kernel) / 2)
-                anti = _trim((f.kernel - fs.bank[j].kernel) / 2)
-                self.plan.append(((i, j), *step, (sym.astype(np.float32), anti.astype(np.float32))))
+        self.steps = _responses(fs)
+        self.first = _first_passes(self.steps)
+        # Window kernels of every correlation, refilled from theta on each call.
+        w = fs.window
+        self.kernel_sources: list[tuple[int, int, float]] = []  # (a, b, sign): T_a + sign T_b
+        self.corr_kernels: list[np.ndarray] = []
+        for indices, _ in self.steps:
+            if len(indices) == 1:
+                sources = [(indices[0], -1, 0.0)]
+            elif energy is Energy.SQUARED:
+                sources = [(*indices, 1.0), (*indices, -1.0)]
             else:
-                self.plan.append(((i,), *step, (f.kernel, f.separable)))
+                sources = [(indices[0], -1, 0.0), (indices[1], -1, 0.0)]
+            self.kernel_sources += sources
+            self.corr_kernels += [np.empty((w, w), dtype=np.float32) for _ in sources]
+        self.pool = _Pool((self.strip + 2 * (r + rk), width + 2 * (r + rk)))
+        self.calls: list[_Call] = []
+        self.bias_args: list[dict] = []  # kwargs whose "delta" is the bias
+        self.out_args: list[tuple[dict, int, int]] = []  # kwargs whose "dst" is out[top:bottom]
+        for top in range(0, height, self.strip):
+            self._plan_strip(top, min(self.strip, height - top))
+
+    def _plan_strip(self, top: int, rows: int) -> None:
+        """Appends the calls of one strip of output rows [top, top + rows)."""
+        fs, r, rk = self.fs, self.fs.radius, self.fs.filter_radius
+        hr, wc = rows + 2 * r, self.width + 2 * r  # the strip's energies: window reach
+        y0 = top + rk  # first plane row (and column rk) of that region
+        calls, pool = self.calls, self.pool
+        # Remaining uses of each term (by responses) and each first pass (by terms).
+        uses: dict[object, int] = {}
+        for _, responses in self.steps:
+            for resp in responses:
+                for _, term in resp if isinstance(resp, tuple) else ():
+                    uses[term] = uses.get(term, 0) + 1
+        for term in list(uses):
+            name = self.first[term][:2] + (term.plane,)
+            uses[name] = uses.get(name, 0) + 1
+        values: dict[object, tuple[np.ndarray, np.ndarray]] = {}  # key: (view, buffer)
+
+        def filter2d(src: np.ndarray, kernel: np.ndarray, buf: np.ndarray) -> np.ndarray:
+            dst = buf[: src.shape[0], : src.shape[1]]
+            calls.append((cv2.filter2D, (src, cv2.CV_32F, kernel), {"dst": dst}))
+            return dst
+
+        def release(key: object) -> None:
+            uses[key] -= 1
+            if uses[key] == 0:
+                pool.give(values.pop(key)[1])
+
+        def first_pass(term: _Term) -> np.ndarray:
+            """The shared first pass of ``term``: its rows, with the margin its users need."""
+            axis, key, _, vector = self.first[term]
+            name = (axis, key, term.plane)
+            if name not in values:
+                users = [t for t in self.first if self.first[t][:2] == (axis, key)]
+                users = [t for t in users if t.plane == term.plane]
+                plane = self.planes[term.plane]
+                k = len(vector) // 2
+                buf = pool.take()
+                if axis == "row":
+                    m = max(len(t.col) // 2 for t in users)  # rows the column passes read
+                    src = plane[y0 - m : y0 + hr + m, rk - k : rk + wc + k]
+                    view = filter2d(src, _kernel(vector, "row"), buf)[:, k : k + wc]
+                else:
+                    m = max(len(t.row) // 2 for t in users)
+                    src = plane[y0 - k : y0 + hr + k, rk - m : rk + wc + m]
+                    view = filter2d(src, _kernel(vector, "col"), buf)[k : k + hr]
+                values[name] = (view, buf)
+            return values[name][0], name
+
+        def term_value(term: _Term) -> np.ndarray:
+            if term not in values:
+                axis, _, scale, _ = self.first[term]
+                inter, name = first_pass(term)
+                buf = pool.take()
+                if axis == "row":
+                    k = len(term.col) // 2
+                    m = (inter.shape[0] - hr) // 2
+                    src = inter[m - k : m + hr + k]
+                    view = filter2d(src, _kernel(term.col * scale, "col"), buf)[k : k + hr]
+                else:
+                    k = len(term.row) // 2
+                    m = (inter.shape[1] - wc) // 2
+                    src = inter[:, m - k : m + wc + k]
+                    view = filter2d(src, _kernel(term.row * scale, "row"), buf)[:, k : k + wc]
+                values[term] = (view, buf)
+                release(name)
+            return values[term][0]
+
+        def response(resp: _Response, channel: str) -> tuple[np.ndarray, np.ndarray | None]:
+            """(map of the response over the strip's energy region, its buffer if owned)."""
+            if not isinstance(resp, tuple):  # one 2-D pass
+                kv, kh = resp.shape[0] // 2, resp.shape[1] // 2
+                src = self.planes[channel][y0 - kv : y0 + hr + kv, rk - kh : rk + wc + kh]
+                buf = pool.take()
+                kernel = np.ascontiguousarray(resp, dtype=np.float32)
+                return filter2d(src, kernel, buf)[kv : kv + hr, kh : kh + wc], buf
+            maps = [term_value(t) for _, t in resp]
+            if len(resp) == 1:
+                term = resp[0][1]
+                if uses[term] == 1:  # last use: take its buffer over
+                    uses[term] -= 1
+                    return values.pop(term)
+                release(term)
+                return maps[0], None
+            # A signed sum of terms: into the first term whose buffer is free after this.
+            into = next((t for _, t in resp if uses[t] == 1), None)
+            buf = values[into][1] if into is not None else pool.take()
+            dst = buf[: hr, : wc] if into is None else values[into][0]
+            op = cv2.add if resp[1][0] > 0 else cv2.subtract
+            calls.append((op, (maps[0], maps[1]), {"dst": dst}))
+            for _, t in resp:
+                if t is into:
+                    uses[t] -= 1
+                    values.pop(t)
+                else:
+                    release(t)
+            return dst, buf
+
+        corr_index = 0
+        acc = None  # (view of the running sum's interior, buffer)
+        n_corr = len(self.corr_kernels)
+        squared = self.energy is Energy.SQUARED
+        for indices, resps in self.steps:
+            channel = fs.bank[indices[0]].channel
+            maps = [response(resp, channel) for resp in resps]
+            energies = []
+            if len(indices) == 1:
+                (m, buf) = maps[0]
+                if buf is None:
+                    buf = pool.take()
+                    dst = buf[:hr, :wc]
+                else:
+                    dst = m
+                if squared:
+                    calls.append((cv2.multiply, (m, m), {"dst": dst}))
+                else:
+                    calls.append((np.abs, (m,), {"out": dst}))
+                energies.append((dst, buf))
+            else:
+                (s, sbuf), (a, abuf) = [_own(m, buf, pool, calls) for m, buf in maps]
+                if squared:  # S A, then S^2 + A^2 in place of S
+                    pbuf = pool.take()
+                    p = pbuf[:hr, :wc]
+                    calls.append((cv2.multiply, (s, a), {"dst": p}))
+                    calls.append((cv2.multiply, (s, s), {"dst": s}))
+                    calls.append((cv2.accumulateSquare, (a, s), {}))
+                    pool.give(abuf)
+                    energies += [(s, sbuf), (p, pbuf)]
+                else:  # |S + A| in place of S, |S - A| in place of A
+                    calls.append((cv2.add, (s, a), {"dst": s}))
+                    calls.append((cv2.scaleAdd, (a, -2.0, s), {"dst": a}))
+                    calls.append((np.abs, (s,), {"out": s}))
+                    calls.append((np.abs, (a,), {"out": a}))
+                    energies += [(s, sbuf), (a, abuf)]
+            for e, ebuf in energies:
+                kernel = self.corr_kernels[corr_index]
+                corr_index += 1
+                cbuf = pool.take()
+                c = cbuf[:hr, :wc]
+                kw = {"dst": c}
+                calls.append((cv2.filter2D, (e, cv2.CV_32F, kernel), kw))
+                pool.give(ebuf)
+                inner = c[r : r + rows, r : r + self.width]
+                last = corr_index == n_corr
+                if acc is None:
+                    self.bias_args.append(kw)
+                    if last:
+                        out_kw = {}
+                        calls.append((_copy_into, (inner,), out_kw))
+                        self.out_args.append((out_kw, top, rows))
+                    acc = (inner, cbuf)
+                    continue
+                if last:
+                    out_kw = {}
+                    calls.append((cv2.add, (acc[0], inner), out_kw))
+                    self.out_args.append((out_kw, top, rows))
+                else:
+                    calls.append((cv2.add, (acc[0], inner), {"dst": acc[0]}))
+                pool.give(cbuf)
+        pool.give(acc[1])
+        assert not values and len(pool.free) == len(pool.buffers), "plan leaked a buffer"
 
     def extend(self, channels: np.ndarray) -> None:
         """Fills the extended [0, 1] planes from the 8-bit channels (H, W, C)."""
@@ -192,12 +501,7 @@ class _Workspace:
             to_unit(self.ext8, out=plane)
 
     def window_logits(
-        self,
-        out: np.ndarray,
-        channels: np.ndarray,
-        kernels: np.ndarray,
-        energy: Energy,
-        bias: float,
+        self, out: np.ndarray, channels: np.ndarray, kernels: np.ndarray, bias: float
     ) -> None:
         """Writes ``bias + sum_f corr(E_f, Theta_f)`` into ``out`` (H, W), strip by strip.
 
@@ -205,78 +509,49 @@ class _Workspace:
             out: Output, shape (H, W), float32.
             channels: 8-bit channels, shape (H, W, C) (features.channels8).
             kernels: Window weights, shape (F, window, window) (window_kernels).
-            energy: Energy of the responses.
             bias: Intercept.
         """
         self.extend(channels)
-        r, wide, width = self.r, self.wide, self.width
-        squared = energy is Energy.SQUARED
-        # With squared energy a mirror pair needs no S + A and S - A maps:
-        # Ta (S + A)^2 + Tb (S - A)^2 = (Ta + Tb)(S^2 + A^2) + 2 (Ta - Tb) S A.
-        pair_kernels = {
-            step[0]: (
-                kernels[step[0][0]] + kernels[step[0][1]],
-                2.0 * (kernels[step[0][0]] - kernels[step[0][1]]),
-            )
-            for step in self.plan
-            if len(step[0]) == 2
-        }
-        for top in range(0, self.height, self.strip):
-            rows = min(self.strip, self.height - top)
-            acc = out[top : top + rows]
-            c = self.corr[: rows + 2 * r]
-            first = True
-            for indices, plane, rf, lo, (k1, k2) in self.plan:
-                span = rows + 2 * (r + rf)
-                src = plane[top + lo : top + lo + span, lo : lo + wide + 2 * rf]
-                bufs = self.responses[rf][:, :span]
-                if len(indices) == 2:  # mirror pair from its parts S and A
-                    cv2.filter2D(src, cv2.CV_32F, k1, dst=bufs[0])
-                    cv2.filter2D(src, cv2.CV_32F, k2, dst=bufs[1])
-                    if squared:
-                        np.multiply(bufs[0], bufs[1], out=bufs[2])
-                        np.multiply(bufs[0], bufs[0], out=bufs[0])
-                        cv2.accumulateSquare(bufs[1], bufs[0])
-                        terms = (
-                            (bufs[0], pair_kernels[indices][0]),
-                            (bufs[2], pair_kernels[indices][1]),
-                        )
-                    else:
-                        cv2.add(bufs[0], bufs[1], dst=bufs[0])
-                        cv2.scaleAdd(bufs[1], -2.0, bufs[0], dst=bufs[1])
-                        np.abs(bufs[:2], out=bufs[:2])
-                        terms = ((bufs[0], kernels[indices[0]]), (bufs[1], kernels[indices[1]]))
-                else:
-                    if k2 is None:
-                        cv2.filter2D(src, cv2.CV_32F, k1, dst=bufs[0])
-                    else:
-                        cv2.sepFilter2D(src, cv2.CV_32F, k2[1], k2[0], dst=bufs[0])
-                    if squared:
-                        np.multiply(bufs[0], bufs[0], out=bufs[0])
-                    else:
-                        np.abs(bufs[0], out=bufs[0])
-                    terms = ((bufs[0], kernels[indices[0]]),)
-                for buf, kernel in terms:
-                    core = buf[rf : rf + rows + 2 * r, rf : rf + wide]
-                    if first:
-                        cv2.filter2D(core, cv2.CV_32F, kernel, dst=c, delta=bias)
-                        np.copyto(acc, c[r : r + rows, r : r + width])
-                        first = False
-                    else:
-                        cv2.filter2D(core, cv2.CV_32F, kernel, dst=c)
-                        cv2.add(acc, c[r : r + rows, r : r + width], dst=acc)
+        for dst, (a, b, sign) in zip(self.corr_kernels, self.kernel_sources, strict=True):
+            if b < 0:
+                np.copyto(dst, kernels[a])
+            elif sign > 0:
+                np.add(kernels[a], kernels[b], out=dst)
+            else:  # 2 (Ta - Tb)
+                np.subtract(kernels[a], kernels[b], out=dst)
+                dst *= 2.0
+        for kw in self.bias_args:
+            kw["delta"] = float(bias)
+        for kw, top, rows in self.out_args:
+            kw["dst"] = out[top : top + rows]
+        for call, args, kwargs in self.calls:
+            call(*args, **kwargs)
+
+
+def _own(view, buf, pool: _Pool, calls: list[_Call]):
+    """``(view, buf)`` of a map this step may overwrite: a copy when it is shared."""
+    if buf is not None:
+        return view, buf
+    buf = pool.take()
+    dst = buf[: view.shape[0], : view.shape[1]]
+    calls.append((_copy_into, (view,), {"dst": dst}))
+    return dst, buf
+
+
+def _copy_into(src: np.ndarray, dst: np.ndarray) -> None:
+    np.copyto(dst, src)
 
 
 _local = threading.local()  # one workspace cache per thread: buffers are not shareable
 _CACHE_SIZE = 8
 
 
-def _workspace(fs: FeatureSet, height: int, width: int) -> _Workspace:
+def _workspace(fs: FeatureSet, height: int, width: int, energy: Energy) -> _Workspace:
     cache = getattr(_local, "cache", None)
     if cache is None:
         cache = _local.cache = {}
-    key = (fs, height, width)
-    workspace = cache.pop(key, None) or _Workspace(fs, height, width)
+    key = (fs, height, width, energy)
+    workspace = cache.pop(key, None) or _Workspace(fs, height, width, energy)
     cache[key] = workspace  # most recently used last
     while len(cache) > _CACHE_SIZE:
         cache.pop(next(iter(cache)))
