@@ -20,7 +20,10 @@ Speed (numbers: ``grasp-sim bench classify``). OpenCV's cost is mostly per pass,
   the strip loop (its views, kernels and buffers) is planned once per feature set and image
   size, so a map is a flat list of OpenCV calls.
 
-About 60% of the time is the window correlations (F x window^2 multiply-adds a pixel).
+Measured (``full``, 640x480, one thread, per-call medians): the 20 window correlations are
+about 55% of the time (F x window^2 multiply-adds a pixel, about 83 us a 5x5 pass on a strip),
+the responses 25%, energies and sums 15%. Tried and slower: cv2.dnn convolutions (20 -> 1 and
+depthwise), a BLAS product over offsets, the FFT, uint8 input to the first passes.
 """
 
 from __future__ import annotations
@@ -41,11 +44,11 @@ from grasp_sim.vision.features import (
     scale_planes,
 )
 from grasp_sim.vision.filters import DEFAULT_ENERGY, Energy, Filter, get_energy
-from grasp_sim.vision.image import to_unit
 
-# Pixels per strip: its few float32 buffers then fit in a core's L2 cache (measured on
-# 640x480: 124-row strips beat whole-image passes by 5-25%, noisy; 2 MB L2 per core).
-_STRIP_PIXELS = 80_000
+# Pixels per strip (the strips are of equal height): its few float32 buffers then fit in a
+# core's L2 cache (measured on 640x480: 5 strips of 96 rows beat whole-image passes by
+# 5-25% and 3, 4 or 8 strips by 0-5%, noisy; 2 MB L2 per core).
+_STRIP_PIXELS = 65_000
 # A factorisation is used only where it reproduces the kernel to float32 rounding.
 _EXACT_RTOL = 1e-6
 
@@ -209,7 +212,8 @@ def _responses(fs: FeatureSet) -> list[tuple[tuple[int, ...], tuple[_Response, .
         paired |= {i, j}
         a, b = f.kernel.astype(np.float64), bank[j].kernel.astype(np.float64)
         steps.append(((i, j), (response((a + b) / 2, f.channel), response((a - b) / 2, f.channel))))
-    return steps
+    # Pairs first: a filter whose passes a pair reuses then comes last and owns its buffer.
+    return sorted(steps, key=lambda step: len(step[0]) == 1)
 
 
 def _mirror(bank: tuple[Filter, ...], i: int, paired: set[int]) -> int | None:
@@ -232,9 +236,7 @@ def _first_passes(steps) -> dict[_Term, tuple[str, tuple, float, np.ndarray]]:
     Greedy set cover: the pass shared by most terms first (Laws' row factors, the Sobel
     smoothing), so the fewest first passes cover all terms.
     """
-    all_terms = list(
-        {t: None for _, rs in steps for r in rs if isinstance(r, tuple) for _, t in r}
-    )
+    all_terms = list({t: None for _, rs in steps for r in rs if isinstance(r, tuple) for _, t in r})
     candidates = {}
     for term in all_terms:
         for axis, vector in (("row", term.row), ("col", term.col)):
@@ -288,14 +290,15 @@ class _Workspace:
     energy, reused across calls: reused buffers spare page faults, and the planned calls keep
     Python work out of the strip loop.
 
-    With squared energy a mirror pair (responses S + A and S - A, weights Ta and Tb) needs
-    no sum and difference maps: Ta (S + A)^2 + Tb (S - A)^2 = (Ta + Tb)(S^2 + A^2) + 2 (Ta - Tb) S A.
+    With squared energy a mirror pair (responses S + A and S - A, weights Ta and Tb) needs no
+    sum and difference maps: Ta (S + A)^2 + Tb (S - A)^2 = (Ta + Tb)(S^2 + A^2) + 2 (Ta - Tb) SA.
     """
 
     def __init__(self, fs: FeatureSet, height: int, width: int, energy: Energy):
         self.fs, self.height, self.width, self.energy = fs, height, width, energy
         r, rk, pad = fs.radius, fs.filter_radius, fs.pad
-        self.strip = int(np.clip(_STRIP_PIXELS // (width + 2 * r), 8, height))
+        n_strips = -(-height * (width + 2 * r) // _STRIP_PIXELS)  # equal strips, ceil
+        self.strip = -(-height // max(1, n_strips))
         n_channels = 3 if fs.uses_color else 1
         self.ext8 = np.empty((height + 2 * pad, width + 2 * pad), dtype=np.uint8)
         self.planes = {
@@ -351,8 +354,9 @@ class _Workspace:
             if uses[key] == 0:
                 pool.give(values.pop(key)[1])
 
-        def first_pass(term: _Term) -> np.ndarray:
-            """The shared first pass of ``term``: its rows, with the margin its users need."""
+        def first_pass(term: _Term) -> tuple[np.ndarray, tuple]:
+            """The shared first pass of ``term`` (with the margin its users' second passes
+            read) and its name."""
             axis, key, _, vector = self.first[term]
             name = (axis, key, term.plane)
             if name not in values:
@@ -373,6 +377,7 @@ class _Workspace:
             return values[name][0], name
 
         def term_value(term: _Term) -> np.ndarray:
+            """The map of ``term`` over the energy region: its second pass."""
             if term not in values:
                 axis, _, scale, _ = self.first[term]
                 inter, name = first_pass(term)
@@ -410,9 +415,12 @@ class _Workspace:
             # A signed sum of terms: into the first term whose buffer is free after this.
             into = next((t for _, t in resp if uses[t] == 1), None)
             buf = values[into][1] if into is not None else pool.take()
-            dst = buf[: hr, : wc] if into is None else values[into][0]
-            op = cv2.add if resp[1][0] > 0 else cv2.subtract
-            calls.append((op, (maps[0], maps[1]), {"dst": dst}))
+            dst = buf[:hr, :wc] if into is None else values[into][0]
+            if resp[1][0] > 0 and into is resp[0][1]:
+                calls.append((cv2.accumulate, (maps[1], dst), {}))  # the fastest in-place add
+            else:
+                op = cv2.add if resp[1][0] > 0 else cv2.subtract
+                calls.append((op, (maps[0], maps[1]), {"dst": dst}))
             for _, t in resp:
                 if t is into:
                     uses[t] -= 1
@@ -439,7 +447,7 @@ class _Workspace:
                 if squared:
                     calls.append((cv2.multiply, (m, m), {"dst": dst}))
                 else:
-                    calls.append((np.abs, (m,), {"out": dst}))
+                    calls.append((cv2.absdiff, (m, 0.0), {"dst": dst}))  # 3x np.abs on views
                 energies.append((dst, buf))
             else:
                 (s, sbuf), (a, abuf) = [_own(m, buf, pool, calls) for m, buf in maps]
@@ -454,8 +462,8 @@ class _Workspace:
                 else:  # |S + A| in place of S, |S - A| in place of A
                     calls.append((cv2.add, (s, a), {"dst": s}))
                     calls.append((cv2.scaleAdd, (a, -2.0, s), {"dst": a}))
-                    calls.append((np.abs, (s,), {"out": s}))
-                    calls.append((np.abs, (a,), {"out": a}))
+                    calls.append((cv2.absdiff, (s, 0.0), {"dst": s}))
+                    calls.append((cv2.absdiff, (a, 0.0), {"dst": a}))
                     energies += [(s, sbuf), (a, abuf)]
             for e, ebuf in energies:
                 kernel = self.corr_kernels[corr_index]
@@ -480,7 +488,7 @@ class _Workspace:
                     calls.append((cv2.add, (acc[0], inner), out_kw))
                     self.out_args.append((out_kw, top, rows))
                 else:
-                    calls.append((cv2.add, (acc[0], inner), {"dst": acc[0]}))
+                    calls.append((cv2.accumulate, (inner, acc[0]), {}))
                 pool.give(cbuf)
         pool.give(acc[1])
         assert not values and len(pool.free) == len(pool.buffers), "plan leaked a buffer"
@@ -498,7 +506,8 @@ class _Workspace:
                 cv2.BORDER_REFLECT_101,
                 dst=self.ext8,
             )
-            to_unit(self.ext8, out=plane)
+            # As image.to_unit (same float32 values), in half its time.
+            cv2.multiply(self.ext8, 1.0, dst=plane, scale=1.0 / 255.0, dtype=cv2.CV_32F)
 
     def window_logits(
         self, out: np.ndarray, channels: np.ndarray, kernels: np.ndarray, bias: float
@@ -526,9 +535,13 @@ class _Workspace:
             kw["dst"] = out[top : top + rows]
         for call, args, kwargs in self.calls:
             call(*args, **kwargs)
+        for kw, _, _ in self.out_args:
+            kw["dst"] = None  # hold no reference to the caller's map
 
 
-def _own(view, buf, pool: _Pool, calls: list[_Call]):
+def _own(
+    view: np.ndarray, buf: np.ndarray | None, pool: _Pool, calls: list[_Call]
+) -> tuple[np.ndarray, np.ndarray]:
     """``(view, buf)`` of a map this step may overwrite: a copy when it is shared."""
     if buf is not None:
         return view, buf
