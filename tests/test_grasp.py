@@ -10,6 +10,7 @@ import pytest
 from _robot_scene import OBJECT_BODY, SimpleObject, build_scene, place_object
 
 from grasp_sim.control.grasp import FAILURES, execute_grasp
+from grasp_sim.planning.approach import grasp_poses
 from grasp_sim.world import layout
 
 MIN_LIFT_M = 0.09  # the hand rises 0.12 m; the held object follows within a few cm
@@ -24,7 +25,10 @@ OBJECTS = {
     "flat_block_along_x": SimpleObject("box", (0.055, 0.025, 0.02), 0.1),
     "flat_block_along_y": SimpleObject("box", (0.055, 0.025, 0.02), 0.1, yaw=np.pi / 2),
 }
-ATTEMPTS = {"flat_block_along_x": 2}  # approaches expected; 1 for the others
+ATTEMPTS = {"flat_block_along_x": 3}  # approaches expected; 1 for the others
+# The first guess of a flat block's middle this far (+x) past the truth puts F1/F2 on top.
+OFF_GUESS_M = 0.03
+POSE_TOL_M = 1e-9
 
 
 def _true_grasp_point(obj: SimpleObject) -> np.ndarray:
@@ -95,3 +99,21 @@ def test_object_started_deep_in_the_table_is_sim_unstable():
     )
     assert r.failure == "sim_unstable" and r.failure in FAILURES
     assert not r.success
+
+
+def test_flat_block_missed_by_the_first_guess_is_found_by_touch():
+    """A point 3 cm off lands F1/F2 on the block; the shifted tries then lift it."""
+    obj = OBJECTS["flat_block_along_y"]
+    r, _ = _grasp(obj, _true_grasp_point(obj) + [OFF_GUESS_M, 0.0, 0.0])
+    assert r.success and r.attempts > 1
+
+
+def test_shift_of_a_grasp_from_above_moves_the_hand_along_its_fingers():
+    """shift_m moves the grasp centre along (F3 to F1/F2) and across (F2 to F1) the hand."""
+    point = np.array([0.55, -0.1, layout.TABLE_TOP_Z + 0.03])
+    base = grasp_poses(point, turn_deg=30.0)
+    moved = grasp_poses(point, turn_deg=30.0, shift_m=(0.02, -0.01))
+    R = base.grasp[:3, :3]
+    delta = moved.grasp[:3, 3] - base.grasp[:3, 3]
+    assert base.from_above
+    np.testing.assert_allclose(delta, R[:, 0] * 0.02 - R[:, 1] * 0.01, atol=POSE_TOL_M)

@@ -52,9 +52,22 @@ class GraspSettings:
             one of them meets a box's faces within 22.5 deg whatever its yaw. A try is
             given up when a finger comes down on the object during the approach, when
             after closing the object is not between F1 and F2, or when it is no longer
-            between them after a test lift; the hand then opens and backs off. The last
-            try always goes on to the lift. ``(0,)`` disables the retries.
+            between them after a test lift; the hand then opens and backs off, and the
+            fingers' touches say where the next try goes (see ``top_shift_m``).
         test_lift_m: Rise of the test lift of a try from above [m].
+        top_shift_m: A try from above on which only F1/F2, or only the thumb, came down
+            on the object is made again with the hand shifted this far towards them
+            along the closing direction [m] (touch sensing: the object lies under them;
+            the point-to-middle guess is off by up to ~4 cm, as the point may be any
+            upper corner of a block).
+        top_side_shift_m: Likewise across the closing direction, towards the one of F1
+            and F2 that touched the object (came down on it, or alone held it) [m].
+            0.025 / 0.025 grasped the 85 mm eraser in 39/40 oracle poses on each of two
+            disjoint seed sets (0.03 / 0.015: 35/40).
+        top_max_shifts: Shifted tries per hand turn at most.
+        top_max_tries: Careful tries from above at most; if none held the object, one
+            last try at the first guess closes without stopping and goes on to the lift
+            (0: only that one).
         joint_noise_rad: Standard deviation of Gaussian noise on the commanded joint
             targets [rad], drawn from the caller's rng (0 = exact).
         ik: IK solver settings.
@@ -76,8 +89,8 @@ class GraspSettings:
     max_angular_speed: float = 200.0
     top_turns_deg: tuple[float, ...] = (0.0, 90.0, 45.0)
     test_lift_m: float = 0.03
-    top_shift_m: float = 0.03
-    top_side_shift_m: float = 0.015
+    top_shift_m: float = 0.025
+    top_side_shift_m: float = 0.025
     top_max_shifts: int = 3
     top_max_tries: int = 8
     joint_noise_rad: float = 0.0
@@ -177,7 +190,7 @@ def execute_grasp(
     minimum-jerk joint move from the current pose to the pre-grasp; the straight approach
     with the hand open; the hand closes fully; the hand rises ``lift_m``; a hold of
     ``hold_s``. The object's state is judged at the end of the lift and of the hold. A
-    grasp from above (a flat object) may take up to ``len(top_turns_deg)`` tries.
+    grasp from above (a flat object) may take up to ``top_max_tries + 1`` tries.
 
     Failure codes:
         ``ik_unreachable``: IK did not converge (within its tolerances) for one of the
@@ -360,8 +373,12 @@ def execute_grasp(
             while nxt is not None and attempts <= settings.top_max_tries:
                 turn, shift = nxt
                 t_ik = time.perf_counter()
-                p = first if (turn, *shift) == (settings.top_turns_deg[0], 0, 0) else _plan(
-                    target_world, settings, turn_deg=turn, shift_m=shift, seed=first.pregrasp
+                p = (
+                    first
+                    if (turn, *shift) == (settings.top_turns_deg[0], 0, 0)
+                    else _plan(
+                        target_world, settings, turn_deg=turn, shift_m=shift, seed=first.pregrasp
+                    )
                 )
                 ik_s += time.perf_counter() - t_ik
                 if p.reachable:

@@ -13,8 +13,8 @@ A point too low for the palm to pass above the table (a flat object) is taken fr
 above instead, the palm facing down and the fingertips just above the table, with the
 power shape whatever the grip (two fingers on one face and the thumb on the other resist
 a box turning out of the grasp, which a two-finger pinch does not), closing across x; the
-executor turns the hand for further tries when the object does not end up held
-(``control.grasp``).
+executor turns the hand, or shifts it where the fingers' touches place the object, for
+further tries when the object does not end up held (``control.grasp``).
 """
 
 from __future__ import annotations
