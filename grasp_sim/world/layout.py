@@ -11,10 +11,12 @@ import numpy as np
 
 # Table: a plain rectangular table in front of the torso.
 TABLE_TOP_Z = 0.75  # [m] typical lab table height
-TABLE_CENTER_XY = np.array([0.75, 0.0])  # [m] centre of the top
-TABLE_HALF_SIZE = np.array([0.60, 0.60])  # [m] half length (x), half width (y): deep enough that
-# the stereo head sees table top behind every object (its top image row meets the table
-# plane near x = 1.3 m), so the far table edge never reads as a grasp edge.
+TABLE_CENTER_XY = np.array([1.15, 0.0])  # [m] centre of the top
+TABLE_HALF_SIZE = np.array([1.00, 1.20])  # [m] half length (x), half width (y)
+# A large bench top: from the near edge at x = 0.15 m it reaches 2 m back and 1.2 m to each
+# side, so every stereo view (the head tilted up to 6 deg by the dataset's jitter meets the
+# table plane near x = 1.7 m, its top corners near |y| = 1.1 m) shows table top behind every
+# object, and no table edge or background enters the image as a spurious grasp edge.
 TABLE_THICKNESS = 0.04  # [m]
 
 # Where objects are placed: a patch on the table in front of the right arm, in view
