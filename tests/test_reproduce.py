@@ -18,6 +18,7 @@ from grasp_sim.vision import materialize
 FIGURES = (
     "fig1_spectrum.png",
     "fig2_eigenvector.png",
+    "fig2b_eigenvector_texture.png",
     "fig3_examples.png",
     "fig4_timing.png",
     "lda_confusion.png",
@@ -65,6 +66,14 @@ def test_figures_are_readable_images(quick_run: Path, name: str):
     """Each PNG decodes to a colour image of a plausible size."""
     image = cv2.imread(str(quick_run / name))
     assert image is not None and image.ndim == 3 and min(image.shape[:2]) > 200
+
+
+def test_run_saves_its_five_models(quick_run: Path):
+    """The five classifiers trained in the run are saved and load back for their sets."""
+    from grasp_sim.vision import GraspClassifier
+
+    for name in ("saxena", "full", "hyp1", "hyp2", "hyp12"):
+        assert GraspClassifier.load(quick_run / "models" / f"{name}.npz", expect=name)
 
 
 def test_report_lists_every_artefact(quick_run: Path):

@@ -91,8 +91,8 @@ class Table:
         return [md, csv_path]
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+def _save(fig: plt.Figure, path: Path, dpi: int = DPI) -> Path:
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -153,6 +153,8 @@ def plot_eigenvector(
     summary: LoadingSummary,
     filter_index: np.ndarray,
     path: Path,
+    *,
+    variant: str = "",
 ) -> Path:
     """Figure 2: first eigenvector (normalised), per-filter loadings, window loadings.
 
@@ -161,6 +163,7 @@ def plot_eigenvector(
         summary: Loading summary of the leading eigenvectors.
         filter_index: Filter of each feature, shape (D,).
         path: PNG to write.
+        variant: Words added to the title (e.g. which filters were left out).
     """
     fig = plt.figure(figsize=(12, 7.5))
     grid = fig.add_gridspec(2, 3, height_ratios=(1.1, 1.0))
@@ -176,8 +179,8 @@ def plot_eigenvector(
         xlim=(-0.5, comp.size - 0.5),
         xlabel="feature index (grey lines: period boundaries, one per window pixel)",
         ylabel="component / max |component|",
-        title=f"Fig. 2: first eigenvector (R² of |component| on filter: "
-        f"{summary.first_filter_r2:.2f})",
+        title=f"Fig. 2{variant and ' (' + variant + ')'}: first eigenvector "
+        f"(R² of |component| on filter: {summary.first_filter_r2:.2f})",
     )
     handles = [
         plt.Rectangle((0, 0), 1, 1, color=c)
@@ -304,14 +307,20 @@ def plot_ground_truth(
     *,
     title: str,
     ylabel: str,
+    chance: float | None = None,
 ) -> Path:
-    """Grouped bars per class of a ground-truth measure for every feature set."""
+    """Grouped bars per class of a ground-truth measure for every feature set.
+
+    ``chance``: the value a map without information scores (0.5 for a ROC-AUC), drawn dotted.
+    """
     sets = list(values)
     fig, ax = plt.subplots(figsize=(max(7, 1.0 * len(classes) + 2), 3.8))
     width = 0.8 / len(sets)
     x = np.arange(len(classes))
     for i, name in enumerate(sets):
         ax.bar(x + (i - (len(sets) - 1) / 2) * width, values[name], width, label=name)
+    if chance is not None:
+        ax.axhline(chance, color="k", lw=0.8, ls=":", label="chance")
     ax.set_xticks(x, classes, rotation=30, ha="right")
     ax.set(ylabel=ylabel, title=title, ylim=(0, 1.05))
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -387,7 +396,7 @@ def plot_timing(
         ax.set(
             xlabel="number of features",
             ylabel="seconds per 640×480 image",
-            title=f"Fig. 4: {kind} path" + (" (extrapolated from pixel subsets)" if scaled else ""),
+            title=f"Fig. 4: {kind} path" + (" (extrapolated from row bands)" if scaled else ""),
             xlim=(0, 520),
         )
         ax.set_yscale("log")

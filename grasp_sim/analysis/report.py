@@ -28,6 +28,7 @@ PAPER_FP_RATE = float(paper.LDA_CONFUSION[0, 1] / paper.LDA_CONFUSION[0].sum())
 ARTEFACT_NOTES = {
     "fig1_spectrum.png": "Figure 1: first 100 eigenvalues / λmax (log) and cumulative energy",
     "fig2_eigenvector.png": "Figure 2: first eigenvector, per-filter and window loadings",
+    "fig2b_eigenvector_texture.png": "Figure 2 again, without the brightness filter",
     "fig3_examples.png": "Figure 3 analogue: full's P ≥ 0.98 points and each hypothesis' best",
     "fig4_timing.png": "Figure 4: seconds per 640×480 image against feature count",
     "lda_confusion.png": "LDA and logistic confusion matrices beside the paper's",
@@ -305,7 +306,10 @@ def report_markdown(numbers: dict, context: dict, tables: dict, artefacts: Seque
     out += ["## Artefacts", ""]
     for a in artefacts:
         key = a if a in ARTEFACT_NOTES else a.rsplit(".", 1)[0]
-        out.append(f"- `{a}`: {ARTEFACT_NOTES.get(key, '')}")
+        note = ARTEFACT_NOTES.get(key, "")
+        if a.startswith("models/"):
+            note = "the classifier trained in this run (`grasp-sim classify --model`)"
+        out.append(f"- `{a}`: {note}")
     out += ["", "## Where grasp_sim agrees with the paper and where not", ""]
     out += ["| item | paper | grasp_sim | verdict |", "|---|---|---|---|"]
     out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in agreement_rows(n)]
@@ -327,6 +331,8 @@ def report_markdown(numbers: dict, context: dict, tables: dict, artefacts: Seque
         "![Figure 1](fig1_spectrum.png)",
         "",
         "![Figure 2](fig2_eigenvector.png)",
+        "",
+        "![Figure 2 without the brightness filter](fig2b_eigenvector_texture.png)",
         "",
         _pca_text(n),
         "",

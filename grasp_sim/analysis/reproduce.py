@@ -59,6 +59,7 @@ SETS = ("full", "hyp1", "hyp2", "hyp12", "saxena")
 HYPS = paper.HYPOTHESES
 MEASURES = IMAGE_MEASURES
 Progress = Callable[[str], None]
+EXAMPLES_DPI = 75
 
 
 @dataclass(frozen=True)
@@ -116,6 +117,7 @@ class Analyses:
         texture_loadings: Loading summary of ``texture`` (over the remaining filters).
         dc_filters: Filters left out of ``texture``: those whose kernel sums to non-zero,
             so that their energy measures brightness rather than texture.
+        texture_filter_index: Filter (into the kept filters) of each ``texture`` feature.
         filter_index: Filter of each ``full`` feature, shape (500,).
         linear: LDA and logistic confusion matrices.
         synthetic: Scores of the held-out synthetic images.
@@ -132,6 +134,7 @@ class Analyses:
     texture: Spectrum
     texture_loadings: LoadingSummary
     dc_filters: tuple[str, ...]
+    texture_filter_index: np.ndarray
     filter_index: np.ndarray
     linear: LinearComparison
     synthetic: list[ImageScore]
@@ -304,7 +307,7 @@ def analyse(synthetic, novel, settings: ReproduceSettings, say: Progress):
     filter_index = feature_filter_index(fs)
     layout = (filter_index, feature_offsets(fs), fs.filters, [FILTERS[f].group for f in fs.filters])
     loadings, scaled_loadings = loading_summary(spectrum, *layout), loading_summary(scaled, *layout)
-    texture, texture_loadings, dc = _texture_pca(pca_x, fs)
+    texture, texture_loadings, dc, texture_index = _texture_pca(pca_x, fs)
     seconds["pca_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -341,14 +344,18 @@ def analyse(synthetic, novel, settings: ReproduceSettings, say: Progress):
     }
     analyses = Analyses(
         spectrum, scaled, loadings, scaled_loadings, texture, texture_loadings, dc,
-        filter_index, linear,
+        texture_index, filter_index, linear,
         syn_scores, nov_scores, points, path_fits(points), context,
     )  # fmt: skip
     return analyses, models
 
 
-def _texture_pca(x: np.ndarray, fs) -> tuple[Spectrum, LoadingSummary, tuple[str, ...]]:
-    """PCA of the features without the filters whose kernel sum is non-zero (brightness)."""
+def _texture_pca(x: np.ndarray, fs):
+    """PCA of the features without the filters whose kernel sum is non-zero (brightness).
+
+    Returns:
+        (spectrum, loading summary, left-out filter names, filter index of kept features).
+    """
     from grasp_sim.vision import FILTERS, feature_filter_index, feature_offsets
 
     def dc_gain(f: str) -> float:  # kernel sum relative to its size (float32 zero sums ~1e-8)
@@ -363,7 +370,7 @@ def _texture_pca(x: np.ndarray, fs) -> tuple[Spectrum, LoadingSummary, tuple[str
     spectrum = eigen_spectrum(x[:, keep], energy=paper.PCA_ENERGY)
     groups = [FILTERS[f].group for f in kept]
     summary = loading_summary(spectrum, remap, feature_offsets(fs)[keep], kept, groups)
-    return spectrum, summary, dc
+    return spectrum, summary, dc, remap
 
 
 def _describe(ds) -> dict:
@@ -406,6 +413,8 @@ def reproduce(
     written = write_tables(out, analyses, settings.accuracy)
     tables = {p.stem: t for p, t in written.items() if isinstance(t, figures.Table)}
     paths = list(written) + write_figures(out, analyses, models, novel, settings.accuracy)
+    for name, clf in models.items():
+        paths.append(clf.save(out / "models" / f"{name}.npz"))
     analyses.context["seconds"]["total_s"] = time.perf_counter() - start
     numbers = headline_numbers(analyses)
     results = out / "results.json"
@@ -658,6 +667,9 @@ def write_figures(out: Path, a: Analyses, models, novel, acc: AccuracySettings) 
         ),
         figures.plot_eigenvector(a.spectrum, a.loadings, a.filter_index,
                                  out / "fig2_eigenvector.png"),
+        figures.plot_eigenvector(a.texture, a.texture_loadings, a.texture_filter_index,
+                                 out / "fig2b_eigenvector_texture.png",
+                                 variant="without " + ", ".join(a.dc_filters)),
         figures.plot_confusions(a.linear, out / "lda_confusion.png"),
     ]  # fmt: skip
     for scores, table_paper, name, title in (
@@ -669,9 +681,9 @@ def write_figures(out: Path, a: Analyses, models, novel, acc: AccuracySettings) 
         theirs = {h: [paper.paper_value(table_paper, c, h) for c in classes] for h in HYPS}
         paths.append(figures.plot_accuracy_table(classes, ours, theirs, out / f"{name}.png",
                                                  title=title))  # fmt: skip
-    for measure, label, fname in (
-        ("precision", f"top-{acc.top_k} precision on the grasp mask", "beyond_precision.png"),
-        ("auc_object", "ROC-AUC over the object's pixels", "beyond_auc_object.png"),
+    for measure, label, fname, chance in (
+        ("precision", f"top-{acc.top_k} precision on the grasp mask", "beyond_precision.png", None),
+        ("auc_object", "ROC-AUC over the object's pixels", "beyond_auc_object.png", 0.5),
     ):
         classes = list(class_counts(a.synthetic))
         values = {
@@ -681,7 +693,7 @@ def write_figures(out: Path, a: Analyses, models, novel, acc: AccuracySettings) 
         }
         paths.append(figures.plot_ground_truth(
             [*classes[:-1], "synthetic: All", "novel: All"], values, out / fname,
-            title=f"Beyond the paper: {label}", ylabel=label,
+            title=f"Beyond the paper: {label}", ylabel=label, chance=chance,
         ))  # fmt: skip
     paths.append(plot_examples(models, novel, out / "fig3_examples.png"))
     paths.append(
@@ -725,7 +737,8 @@ def plot_examples(models, novel, path: Path, wanted=("bottle", "hammer")) -> Pat
         for ax in row:
             ax.set_axis_off()
     fig.tight_layout()
-    fig.savefig(path, dpi=figures.DPI, bbox_inches="tight")
+    # Rendered photos compress poorly as PNG: a lower resolution keeps the file small.
+    fig.savefig(path, dpi=EXAMPLES_DPI, bbox_inches="tight")
     plt.close(fig)
     return path
 
