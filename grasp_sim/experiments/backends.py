@@ -27,8 +27,14 @@ from grasp_sim.experiments.config import Trial
 from grasp_sim.experiments.stats import ERROR, STAGES
 
 BACKENDS = ("process", "ray")
-# One BLAS/OpenMP thread a worker: the workers already fill the cores.
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# One BLAS/OpenMP thread a worker, and one software-rendering (Mesa llvmpipe) thread: the
+# workers already fill the cores.
+WORKER_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "LP_NUM_THREADS": "1",
+}
 _RAY_POLL_S = 0.2  # how often the Ray loop looks for overdue trials
 
 _trial_fns: dict[str, Callable[[dict], dict]] = {}
@@ -115,13 +121,18 @@ def run_process(
 ) -> Iterator[dict[str, Any]]:
     """Runs trials on a local pool of ``workers`` processes; yields records as they finish.
 
-    Args:
-        output: A file the workers' stdout and stderr (warnings, simulator messages) are
-            appended to, keeping the terminal to the progress bar; None keeps them.
-
     Pebble's pool, unlike the standard library's, kills and replaces one worker whose task
     runs past its timeout or dies, without breaking the rest of the pool. Workers are
     spawned, not forked: a forked MuJoCo/EGL context is not safe to use.
+
+    Args:
+        trials: The trials to run.
+        trial_fn: The trial callable, ``"module:function"``.
+        settings: The settings every trial gets.
+        workers: Worker processes.
+        timeout_s: Time limit of one trial, from when a worker takes it [s].
+        output: A file the workers' stdout and stderr (warnings, simulator messages) are
+            appended to, keeping the terminal to the progress bar; None keeps them.
     """
     from concurrent.futures.process import BrokenProcessPool
 
@@ -169,13 +180,14 @@ def run_ray(
 ) -> Iterator[dict[str, Any]]:
     """Runs trials on Ray actors, one trial at a time each; yields records as they finish.
 
-    Args:
-        address: A Ray cluster's address; None starts a local Ray with ``workers`` CPUs.
-        workers: Actors, hence trials in flight (default: the cluster's CPUs).
-
     Long-lived actors, like the process pool's workers, pay their start-up and imports
     once, and a trial's time limit counts from when an idle actor takes it. An actor
     whose trial times out or that dies is killed and replaced.
+
+    Args:
+        trials, trial_fn, settings, timeout_s: As for :func:`run_process`.
+        workers: Actors, hence trials in flight (default: the cluster's CPUs).
+        address: A Ray cluster's address; None starts a local Ray with ``workers`` CPUs.
     """
     ray = import_ray()
     started_here = not ray.is_initialized()
