@@ -106,9 +106,9 @@ class EpisodeSettings:
         """Builds settings from an experiment config's tables.
 
         Accepted keys: this class's fields, plus ``pose`` (scene keys
-        ``workspace_half_extent``, ``yaw_range_deg``, ``object_xy``) and ``lighting`` (``randomize`` ->
-        ``randomize_lighting``, ``shadows``, ``randomize_colors``), which are folded into
-        ``scene``. Unknown keys raise :class:`ConfigError`.
+        ``workspace_half_extent``, ``yaw_range_deg``, ``object_xy``) and ``lighting``
+        (``randomize`` -> ``randomize_lighting``, ``shadows``, ``randomize_colors``), which
+        are folded into ``scene``. Unknown keys raise :class:`ConfigError`.
         """
         d = dict(settings or {})
         scene = dict(d.pop("scene", {}) or {})

@@ -1,4 +1,4 @@
-"""The command-line contract of DESIGN.md: every command exists; user mistakes exit 2 on one line."""
+"""The CLI contract of DESIGN.md: every command exists; user mistakes exit 2 on one line."""
 
 from __future__ import annotations
 
