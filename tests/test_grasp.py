@@ -117,3 +117,36 @@ def test_shift_of_a_grasp_from_above_moves_the_hand_along_its_fingers():
     delta = moved.grasp[:3, 3] - base.grasp[:3, 3]
     assert base.from_above
     np.testing.assert_allclose(delta, R[:, 0] * 0.02 - R[:, 1] * 0.01, atol=POSE_TOL_M)
+
+
+PULL_N = 120.0  # [N] downward pull on the held object, ~40x its weight (60 N: it holds)
+PULL_DELAY_S = 0.4  # [s] after the object first rises 10 cm: past the end of the lift
+
+
+def test_object_pulled_out_during_the_hold_is_dropped():
+    """An object held after the lift but pulled out of the hand during the hold is dropped."""
+    import mujoco
+
+    obj = OBJECTS["cylinder_6cm"]
+    model, data = build_scene(obj)
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
+    z0 = float(data.xpos[body, 2])
+    state = {"t_up": None}
+
+    def pull(d) -> None:
+        if state["t_up"] is None and d.xpos[body, 2] - z0 >= 0.10:
+            state["t_up"] = d.time
+        if state["t_up"] is not None and d.time >= state["t_up"] + PULL_DELAY_S:
+            d.xfrc_applied[body, 2] = -PULL_N
+
+    r = execute_grasp(
+        model,
+        data,
+        _true_grasp_point(obj),
+        object_body=OBJECT_BODY,
+        rng=np.random.default_rng(0),
+        on_frame=pull,
+        frame_every=5,
+    )
+    assert state["t_up"] is not None, "the object was never lifted"
+    assert r.failure == "dropped" and not r.success
