@@ -69,7 +69,6 @@ def _run_experiment(args: argparse.Namespace) -> int:
 
     from grasp_sim.exceptions import ConfigError
     from grasp_sim.experiments import load_config, run_experiment, write_report
-    from grasp_sim.experiments.report import format_object_table, format_table
 
     config = load_config(args.config)
     if args.trials:
@@ -103,10 +102,7 @@ def _run_experiment(args: argparse.Namespace) -> int:
     finally:
         if bar:
             bar[0].close()
-    summary = write_report(out)
-    print(format_table(summary))
-    print()
-    print(format_object_table(summary))
+    _print_summary(write_report(out))
     print(
         f"\n{result.ran} trial(s) run, {result.resumed} resumed, in {result.wall_s:.1f} s;"
         f" report: {out}/summary.md, {out}/summary.csv, {out}/success.png"
@@ -114,13 +110,18 @@ def _run_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_report(args: argparse.Namespace) -> int:
-    from grasp_sim.experiments.report import format_object_table, format_table, write_report
+def _print_summary(summary) -> None:
+    from grasp_sim.experiments.report import format_object_table, format_table
 
-    summary = write_report(args.dir)
     print(format_table(summary))
     print()
     print(format_object_table(summary))
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    from grasp_sim.experiments.report import write_report
+
+    _print_summary(write_report(args.dir))
     print(f"\nreport: {args.dir}/summary.md, {args.dir}/summary.csv, {args.dir}/success.png")
     return 0
 
