@@ -58,7 +58,7 @@ def write_png(path: str | Path, rgb: np.ndarray) -> Path:
     import cv2
 
     path = Path(path)
-    _ensure_parent(path)
+    ensure_parent(path)
     tmp = path.with_name(path.name + ".tmp.png")
     try:
         ok = cv2.imwrite(str(tmp), cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
@@ -74,7 +74,7 @@ def write_png(path: str | Path, rgb: np.ndarray) -> Path:
 def write_video(path: str | Path, frames: Sequence[np.ndarray], fps: float = 25.0) -> Path:
     """Writes RGB frames as an mp4 (OpenCV, mp4v) or, for a ``.gif`` path, a GIF (Pillow)."""
     path = Path(path)
-    _ensure_parent(path)
+    ensure_parent(path)
     if not frames:
         raise ValueError("no frames to write")
     if path.suffix.lower() == ".gif":
@@ -99,7 +99,8 @@ def write_video(path: str | Path, frames: Sequence[np.ndarray], fps: float = 25.
     return path
 
 
-def _ensure_parent(path: Path) -> None:
+def ensure_parent(path: Path) -> None:
+    """Creates the folder of ``path``; OutputDirError (one line) if it cannot."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

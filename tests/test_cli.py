@@ -85,3 +85,22 @@ def test_episode_json_record(capsys):
     ):
         assert key in rec
     assert rec["object"] == "box" and rec["features"] == "oracle"
+
+
+def test_episode_video_writes_a_video_and_a_figure3_still(tmp_path, capsys):
+    """--video writes the overview video and a still with the map and the chosen point."""
+    video = tmp_path / "ep.gif"
+    assert main(["episode", "--object", "box", "--features", "hyp12", "--video", str(video)]) == 0
+    still = tmp_path / "ep_still.png"
+    assert video.stat().st_size > 0 and still.stat().st_size > 0
+    import cv2
+
+    img = cv2.imread(str(still))
+    assert img.shape == (480, 640, 3)
+
+
+def test_episode_video_to_a_bad_path_fails_before_the_episode(capsys):
+    """An unusable --video path is one line, exit 2, before anything is simulated."""
+    assert main(["episode", "--object", "box", "--features", "oracle", "--video", "x.avi"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "x.avi" in err[0]

@@ -63,6 +63,12 @@ def _run_episode(args: argparse.Namespace) -> int:
     from grasp_sim.episode import EpisodeArtifacts, check_source, run_episode
 
     check_source(args.features)
+    if args.video:
+        if args.video.suffix.lower() not in (".mp4", ".gif"):
+            from grasp_sim.exceptions import OutputDirError
+
+            raise OutputDirError(f"--video must name an .mp4 or .gif file, got {args.video}")
+        media.ensure_parent(args.video)  # fail before the episode, not after it
     artifacts = EpisodeArtifacts() if args.video else None
     rec = run_episode(
         args.object,
