@@ -38,6 +38,12 @@ def register(commands, bench) -> None:
     p.add_argument("--per-class", type=int, help="synthetic images a class when generating")
     p.add_argument("--novel-per-class", type=int, help="novel images a class when generating")
     p.add_argument("--max-eval", type=int, help="held-out synthetic images scored at most")
+    p.add_argument(
+        "--pixels-per-image",
+        type=int,
+        help="labelled training pixels a training image (default 400; lower it for the "
+        "--paper set: 2,649 training images x 400 px x 5 sets does not fit in 24 GB)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of data, split, pixels and fits")
     p.add_argument("--workers", type=int, default=1, help="rendering processes when generating")
     p.add_argument("--json", action="store_true", help="print the headline numbers as JSON")
@@ -58,6 +64,7 @@ def _run_reproduce(args: argparse.Namespace) -> int:
         ("per_class", "per_class"),
         ("novel_per_class", "novel_per_class"),
         ("max_eval", "max_eval_images"),
+        ("pixels_per_image", "pixels_per_image"),
     ):
         value = getattr(args, flag)
         if value is not None:
