@@ -455,10 +455,9 @@ def run_episode(
             prob = clf.probability_map(left)
             good = prob >= settings.threshold
             if settings.roi_margin_m is not None:
-                scene_settings = scene.settings
                 good &= workspace_roi(
                     scene.rig,
-                    scene_settings.workspace_half_extent,
+                    scene.settings.workspace_half_extent,
                     settings.roi_margin_m,
                     settings.roi_height_m,
                 )
@@ -509,7 +508,7 @@ def run_episode(
             on_frame=on_frame,
             frame_every=max(1, video_every),
         )
-        timings["ik_s"] = float(getattr(result, "ik_s", 0.0))
+        timings["ik_s"] = float(result.ik_s)
         timings["sim_s"] = float(result.sim_s) - timings["ik_s"]
         extra["ik_pos_err_m"] = float(result.ik_pos_err_m)
         extra["touching"] = bool(result.touching)

@@ -48,8 +48,8 @@ def _settings(args):
 
     from grasp_sim.episode import EpisodeSettings
 
-    s = EpisodeSettings(grasp_region=getattr(args, "grasp_region", None))
-    if getattr(args, "threshold", None) is not None:
+    s = EpisodeSettings(grasp_region=args.grasp_region)
+    if args.threshold is not None:
         if not 0.0 <= args.threshold <= 1.0:
             from grasp_sim.exceptions import ConfigError
 
