@@ -156,6 +156,20 @@ def test_dense_and_materialized_logits_agree(name, shape, energy):
     np.testing.assert_allclose(chunked, reference, atol=LOGIT_ATOL, rtol=0)
 
 
+@pytest.mark.parametrize("energy", ["squared", "absolute"])
+@pytest.mark.parametrize("window", [1, 7])
+def test_dense_agrees_for_other_windows(window, energy):
+    """Windows other than 3 and 5 (the general compiled step) agree with the vectors too."""
+    fs = dataclasses.replace(get_feature_set("full"), name=f"full{window}", window=window)
+    rng = np.random.default_rng(10)
+    image = _random_image((23, 31), seed=11)
+    theta = rng.normal(size=fs.dim)
+    x = materialize(image, fs, _all_pixels(23, 31), energy=energy).astype(np.float64)
+    reference = (x @ theta + 0.5).reshape(23, 31)
+    dense = dense_logit_map(image, fs, theta, 0.5, energy=energy)
+    np.testing.assert_allclose(dense, reference, atol=LOGIT_ATOL, rtol=0)
+
+
 def test_dense_agrees_at_640x480():
     """One full-size check of the strip-wise dense path on the full set."""
     fs = get_feature_set("full")

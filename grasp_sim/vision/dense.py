@@ -1,13 +1,14 @@
 """Dense logits: the classifier's score of every pixel without building feature vectors.
 
 x·theta is a sum over filters f and window offsets o of theta[o, f] E_f(p + o), so the logit
-map is ``bias + sum_f corr(E_f, Theta_f)``: each energy map correlated (cv2.filter2D) with its
-filter's window of weights. The scale features of ``saxena`` add ``sum_f theta[l, f] E^l_f``
+map is ``bias + sum_f corr(E_f, Theta_f)``: each energy map correlated with its filter's
+window of weights. The scale features of ``saxena`` add ``sum_f theta[l, f] E^l_f``
 computed at low resolution and read at (v >> l, u >> l).
 
-Speed (numbers: ``grasp-sim bench classify``). OpenCV's cost is mostly per pass, not per tap
-(one 5-tap 1-D pass costs a third of a 5x5 pass, and cv2.sepFilter2D costs 1.5 times two
-1-D cv2.filter2D passes), so the plan minimises passes:
+Speed (numbers: ``grasp-sim bench classify``). The filter responses are OpenCV 1-D and 2-D
+passes, whose cost is mostly per pass, not per tap (one 5-tap 1-D pass costs a third of a
+5x5 pass, and cv2.sepFilter2D costs 1.5 times two 1-D cv2.filter2D passes), so the plan
+minimises passes:
 
 * every separable response is two 1-D passes, and responses whose row (or column) factors
   are equal up to scale share the first pass (Laws' 9 masks need 3 + 9 passes, the Sobel
@@ -16,14 +17,18 @@ Speed (numbers: ``grasp-sim bench classify``). OpenCV's cost is mostly per pass,
   antisymmetric parts S and A; a part that is another filter of the set plus a rank-one
   rest (A of nb30 is nb0 plus one outer product) reuses that filter's passes;
 * with squared energy a pair needs only S^2 + A^2 and S A (see ``_Workspace``);
+* energies and window correlations are one compiled step a filter or pair
+  (``_window``): the energies never become maps;
 * the image is swept in strips of rows so a strip's buffers stay in cache, and every call of
   the strip loop (its views, kernels and buffers) is planned once per feature set and image
-  size, so a map is a flat list of OpenCV calls.
+  size, so a map is a flat list of calls.
 
-Measured (``full``, 640x480, one thread, per-call medians): the 20 window correlations are
-about 55% of the time (F x window^2 multiply-adds a pixel, about 83 us a 5x5 pass on a strip),
-the responses 25%, energies and sums 15%. Tried and slower: cv2.dnn convolutions (20 -> 1 and
-depthwise), a BLAS product over offsets, the FFT, uint8 input to the first passes.
+Measured (``full``, 640x480, one thread, per-call minima): the window steps are about half
+of the time (20 x 25 multiply-adds a pixel at ~30 G/s), the OpenCV responses 45%, the
+extended planes 5%. With OpenCV correlations instead of the compiled step (an energy map, a
+cv2.filter2D and a cv2.accumulate a filter) the map took 1.3x as long; also tried and slower:
+cv2.dnn convolutions (20 -> 1 and depthwise), a BLAS product over offsets, the FFT, uint8
+input to the first passes, a 25-tap direct loop in place of the column sums.
 """
 
 from __future__ import annotations
@@ -307,23 +312,24 @@ class _Workspace:
         }
         self.steps = _responses(fs)
         self.first = _first_passes(self.steps)
-        # Window kernels of every correlation, refilled from theta on each call.
+        # Window kernels of every step (two for a pair), refilled from theta on each call:
+        # (a, b, sign) is T_a, T_a + T_b (sign 1) or 2 (T_a - T_b) (sign -1).
         w = fs.window
-        self.kernel_sources: list[tuple[int, int, float]] = []  # (a, b, sign): T_a + sign T_b
-        self.corr_kernels: list[np.ndarray] = []
+        self.kernel_sources: list[tuple[tuple[int, int, float], ...]] = []
         for indices, _ in self.steps:
             if len(indices) == 1:
-                sources = [(indices[0], -1, 0.0)]
+                self.kernel_sources.append(((indices[0], -1, 0.0),))
             elif energy is Energy.SQUARED:
-                sources = [(*indices, 1.0), (*indices, -1.0)]
+                self.kernel_sources.append(((*indices, 1.0), (*indices, -1.0)))
             else:
-                sources = [(indices[0], -1, 0.0), (indices[1], -1, 0.0)]
-            self.kernel_sources += sources
-            self.corr_kernels += [np.empty((w, w), dtype=np.float32) for _ in sources]
+                self.kernel_sources.append(((indices[0], -1, 0.0), (indices[1], -1, 0.0)))
+        self.step_kernels = np.zeros((len(self.steps), 2, w, w), dtype=np.float32)
+        self.ring = np.empty((2, w, width + 2 * r), dtype=np.float32)
+        self.columns = np.empty((w, width + 2 * r), dtype=np.float32)
+        self.bias = np.zeros(1, dtype=np.float32)  # read by each strip's first step
         self.pool = _Pool((self.strip + 2 * (r + rk), width + 2 * (r + rk)))
         self.calls: list[_Call] = []
-        self.bias_args: list[dict] = []  # kwargs whose "delta" is the bias
-        self.out_args: list[tuple[dict, int, int]] = []  # kwargs whose "dst" is out[top:bottom]
+        self.out_args: list[list] = []  # kernel argument lists; item -5 is out
         for top in range(0, height, self.strip):
             self._plan_strip(top, min(self.strip, height - top))
 
@@ -429,68 +435,34 @@ class _Workspace:
                     release(t)
             return dst, buf
 
-        corr_index = 0
-        acc = None  # (view of the running sum's interior, buffer)
-        n_corr = len(self.corr_kernels)
-        squared = self.energy is Energy.SQUARED
-        for indices, resps in self.steps:
+        from grasp_sim.vision import _window  # numba: imported on first use (0.3 s)
+
+        kinds = (
+            (_window.SQUARE, _window.PAIR_SQUARE)
+            if self.energy is Energy.SQUARED
+            else (_window.ABS, _window.PAIR_ABS)
+        )
+        for i, (indices, resps) in enumerate(self.steps):
             channel = fs.bank[indices[0]].channel
             maps = [response(resp, channel) for resp in resps]
-            energies = []
-            if len(indices) == 1:
-                (m, buf) = maps[0]
-                if buf is None:
-                    buf = pool.take()
-                    dst = buf[:hr, :wc]
-                else:
-                    dst = m
-                if squared:
-                    calls.append((cv2.multiply, (m, m), {"dst": dst}))
-                else:
-                    calls.append((cv2.absdiff, (m, 0.0), {"dst": dst}))  # 3x np.abs on views
-                energies.append((dst, buf))
-            else:
-                (s, sbuf), (a, abuf) = [_own(m, buf, pool, calls) for m, buf in maps]
-                if squared:  # S A, then S^2 + A^2 in place of S
-                    pbuf = pool.take()
-                    p = pbuf[:hr, :wc]
-                    calls.append((cv2.multiply, (s, a), {"dst": p}))
-                    calls.append((cv2.multiply, (s, s), {"dst": s}))
-                    calls.append((cv2.accumulateSquare, (a, s), {}))
-                    pool.give(abuf)
-                    energies += [(s, sbuf), (p, pbuf)]
-                else:  # |S + A| in place of S, |S - A| in place of A
-                    calls.append((cv2.add, (s, a), {"dst": s}))
-                    calls.append((cv2.scaleAdd, (a, -2.0, s), {"dst": a}))
-                    calls.append((cv2.absdiff, (s, 0.0), {"dst": s}))
-                    calls.append((cv2.absdiff, (a, 0.0), {"dst": a}))
-                    energies += [(s, sbuf), (a, abuf)]
-            for e, ebuf in energies:
-                kernel = self.corr_kernels[corr_index]
-                corr_index += 1
-                cbuf = pool.take()
-                c = cbuf[:hr, :wc]
-                kw = {"dst": c}
-                calls.append((cv2.filter2D, (e, cv2.CV_32F, kernel), kw))
-                pool.give(ebuf)
-                inner = c[r : r + rows, r : r + self.width]
-                last = corr_index == n_corr
-                if acc is None:
-                    self.bias_args.append(kw)
-                    if last:
-                        out_kw = {}
-                        calls.append((_copy_into, (inner,), out_kw))
-                        self.out_args.append((out_kw, top, rows))
-                    acc = (inner, cbuf)
-                    continue
-                if last:
-                    out_kw = {}
-                    calls.append((cv2.add, (acc[0], inner), out_kw))
-                    self.out_args.append((out_kw, top, rows))
-                else:
-                    calls.append((cv2.accumulate, (inner, acc[0]), {}))
-                pool.give(cbuf)
-        pool.give(acc[1])
+            (a, abuf), (b, bbuf) = maps[0], maps[-1]
+            args = [
+                kinds[len(indices) - 1],
+                *_located(a, pool),
+                *_located(b, pool),
+                self.step_kernels[i],
+                self.ring,
+                self.columns,
+                None,  # out: the caller's map, set on each call
+                top,
+                rows,
+                self.bias,
+                i == 0,
+            ]
+            calls.append((_window.window_step, args, {}))
+            self.out_args.append(args)
+            for buf in {id(x): x for x in (abuf, bbuf) if x is not None}.values():
+                pool.give(buf)
         assert not values and len(pool.free) == len(pool.buffers), "plan leaked a buffer"
 
     def extend(self, channels: np.ndarray) -> None:
@@ -521,38 +493,32 @@ class _Workspace:
             bias: Intercept.
         """
         self.extend(channels)
-        for dst, (a, b, sign) in zip(self.corr_kernels, self.kernel_sources, strict=True):
-            if b < 0:
-                np.copyto(dst, kernels[a])
-            elif sign > 0:
-                np.add(kernels[a], kernels[b], out=dst)
-            else:  # 2 (Ta - Tb)
-                np.subtract(kernels[a], kernels[b], out=dst)
-                dst *= 2.0
-        for kw in self.bias_args:
-            kw["delta"] = float(bias)
-        for kw, top, rows in self.out_args:
-            kw["dst"] = out[top : top + rows]
-        for call, args, kwargs in self.calls:
-            call(*args, **kwargs)
-        for kw, _, _ in self.out_args:
-            kw["dst"] = None  # hold no reference to the caller's map
+        for step, sources in zip(self.step_kernels, self.kernel_sources, strict=True):
+            for dst, (a, b, sign) in zip(step, sources, strict=False):  # singles: 1 of 2
+                if b < 0:
+                    np.copyto(dst, kernels[a])
+                elif sign > 0:
+                    np.add(kernels[a], kernels[b], out=dst)
+                else:  # 2 (Ta - Tb)
+                    np.subtract(kernels[a], kernels[b], out=dst)
+                    dst *= 2.0
+        self.bias[0] = bias
+        for args in self.out_args:
+            args[-5] = out
+        try:
+            for call, args, kwargs in self.calls:
+                call(*args, **kwargs)
+        finally:
+            for args in self.out_args:
+                args[-5] = None  # hold no reference to the caller's map
 
 
-def _own(
-    view: np.ndarray, buf: np.ndarray | None, pool: _Pool, calls: list[_Call]
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(view, buf)`` of a map this step may overwrite: a copy when it is shared."""
-    if buf is not None:
-        return view, buf
-    buf = pool.take()
-    dst = buf[: view.shape[0], : view.shape[1]]
-    calls.append((_copy_into, (view,), {"dst": dst}))
-    return dst, buf
-
-
-def _copy_into(src: np.ndarray, dst: np.ndarray) -> None:
-    np.copyto(dst, src)
+def _located(view: np.ndarray, pool: _Pool) -> tuple[np.ndarray, int, int]:
+    """``(buffer, row, column)``: the pool buffer holding ``view`` and where the view starts."""
+    buffer = view.base if view.base is not None else view
+    assert any(buffer is b for b in pool.buffers), "a response outside the pool"
+    offset = (view.__array_interface__["data"][0] - buffer.__array_interface__["data"][0]) // 4
+    return buffer, *divmod(offset, buffer.shape[1])
 
 
 _local = threading.local()  # one workspace cache per thread: buffers are not shareable

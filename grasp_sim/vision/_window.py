@@ -1,0 +1,164 @@
+"""Compiled kernels of the dense path: one filter's energies and window correlation, fused.
+
+``window_step(...)`` adds ``sum_o Theta[o] E(p + o)`` of one filter (or of one mirror
+pair of filters) into the logit rows of a strip. Each energy row is computed once into a
+ring of ``window`` rows; then, per output row, the column sums ``h[j, x] = sum_i
+Theta[i, j] E[y + i, x]`` (aligned loads: each energy value feeds ``window`` sums) and
+``out[y, x] += sum_j h[j, x + j]``.
+
+Why hand-written (numba) and not OpenCV: the correlations are most of the dense path
+(F x window^2 multiply-adds a pixel, as many as the materialized dot product). As OpenCV calls,
+each filter costs an energy map, a 2-D pass and an accumulation: three sweeps of the strip
+through memory and three Python calls. Fused, the energies never leave L1.
+(``grasp-sim bench classify`` gives the times.)
+"""
+
+from __future__ import annotations
+
+import llvmlite.binding as llvm
+import numba
+from numba import njit
+
+# Energy kinds of one step (see dense._Workspace): one response R, or the symmetric and
+# antisymmetric parts S, A of a mirror pair (whose responses are S + A and S - A).
+SQUARE, ABS, PAIR_SQUARE, PAIR_ABS = 0, 1, 2, 3
+
+
+def _tune_llvm() -> None:
+    """Code generation the column-sum loops need (both settings only widen what LLVM's loop
+    vectorizer accepts; they apply to numba code compiled later in this process).
+
+    * A column-sum loop writes ``window`` rows and reads ``window``; numba cannot mark array
+      arguments as non-aliasing, so LLVM must check each pair at run time, and above 128
+      checks it leaves the loop scalar (5x slower).
+    * On CPUs with AVX-512, LLVM prefers 256-bit vectors (a downclocking guard for older
+      chips); 512-bit vectors make these load-bound loops about 1.3x faster.
+    """
+    llvm.set_option("", "-vectorize-memory-check-threshold=256")
+    features = llvm.get_host_cpu_features()
+    if numba.config.CPU_FEATURES is None and features.get("avx512f", False):
+        numba.config.CPU_FEATURES = features.flatten() + ",-prefer-256-bit"
+
+
+_tune_llvm()
+
+_JIT = {"cache": True, "fastmath": True, "boundscheck": False, "nogil": True}
+
+
+@njit(inline="always", **_JIT)
+def _energy_row(kind, a, ar, ac, b, br, bc, j, ring, slot, width):
+    """Energy row ``j`` of the step into ``ring[:, slot]``: one row (two for a pair).
+
+    Indexing note (here and below): an index that is a loop counter plus constants lets LLVM
+    drop numba's negative-index wraparound and vectorize; ``a[row, ac + x]`` with a run-time
+    ``ac`` does not (4x slower), so such rows are read through views.
+    """
+    e0, e1 = ring[0, slot], ring[1, slot]
+    ra, rb = a[ar + j, ac : ac + width], b[br + j, bc : bc + width]
+    if kind == SQUARE:
+        for x in range(width):
+            e0[x] = ra[x] * ra[x]
+    elif kind == ABS:
+        for x in range(width):
+            e0[x] = abs(ra[x])
+    elif kind == PAIR_SQUARE:  # T_a (S + A)^2 + T_b (S - A)^2 = (T_a + T_b)(S^2 + A^2) + ...
+        for x in range(width):
+            e0[x] = ra[x] * ra[x] + rb[x] * rb[x]
+            e1[x] = ra[x] * rb[x]
+    else:
+        for x in range(width):
+            e0[x] = abs(ra[x] + rb[x])
+            e1[x] = abs(ra[x] - rb[x])
+
+
+@njit(inline="always", **_JIT)
+def _columns5(k, e, ring, s0, s1, s2, s3, s4, h, add, width):
+    """``h[j, x] (+)= sum_i k[e, i, j] ring[e, s_i, x]``, j = 0..4."""
+    for x in range(width):
+        v0, v1, v2, v3, v4 = (
+            ring[e, s0, x],
+            ring[e, s1, x],
+            ring[e, s2, x],
+            ring[e, s3, x],
+            ring[e, s4, x],
+        )
+        c0 = k[e, 0, 0] * v0 + k[e, 1, 0] * v1 + k[e, 2, 0] * v2 + k[e, 3, 0] * v3 + k[e, 4, 0] * v4
+        c1 = k[e, 0, 1] * v0 + k[e, 1, 1] * v1 + k[e, 2, 1] * v2 + k[e, 3, 1] * v3 + k[e, 4, 1] * v4
+        c2 = k[e, 0, 2] * v0 + k[e, 1, 2] * v1 + k[e, 2, 2] * v2 + k[e, 3, 2] * v3 + k[e, 4, 2] * v4
+        c3 = k[e, 0, 3] * v0 + k[e, 1, 3] * v1 + k[e, 2, 3] * v2 + k[e, 3, 3] * v3 + k[e, 4, 3] * v4
+        c4 = k[e, 0, 4] * v0 + k[e, 1, 4] * v1 + k[e, 2, 4] * v2 + k[e, 3, 4] * v3 + k[e, 4, 4] * v4
+        if add:
+            c0, c1, c2, c3, c4 = (
+                c0 + h[0, x],
+                c1 + h[1, x],
+                c2 + h[2, x],
+                c3 + h[3, x],
+                c4 + h[4, x],
+            )
+        h[0, x], h[1, x], h[2, x], h[3, x], h[4, x] = c0, c1, c2, c3, c4
+
+
+@njit(inline="always", **_JIT)
+def _columns3(k, e, ring, s0, s1, s2, h, add, width):
+    """``h[j, x] (+)= sum_i k[e, i, j] ring[e, s_i, x]``, j = 0..2."""
+    for x in range(width):
+        v0, v1, v2 = ring[e, s0, x], ring[e, s1, x], ring[e, s2, x]
+        c0 = k[e, 0, 0] * v0 + k[e, 1, 0] * v1 + k[e, 2, 0] * v2
+        c1 = k[e, 0, 1] * v0 + k[e, 1, 1] * v1 + k[e, 2, 1] * v2
+        c2 = k[e, 0, 2] * v0 + k[e, 1, 2] * v1 + k[e, 2, 2] * v2
+        if add:
+            c0, c1, c2 = c0 + h[0, x], c1 + h[1, x], c2 + h[2, x]
+        h[0, x], h[1, x], h[2, x] = c0, c1, c2
+
+
+@njit(**_JIT)
+def window_step(kind, a, ar, ac, b, br, bc, kernels, ring, h, out, top, rows, bias, init):
+    """Adds one step's window correlations into ``out[top : top + rows]``.
+
+    Windows of 3 and 5 run as column sums (fast); any other odd window as one pass a tap.
+
+    Args:
+        kind: SQUARE, ABS (one response ``a``) or PAIR_SQUARE, PAIR_ABS (parts ``a``, ``b``).
+        a, b: float32 buffers holding the responses; the response over the strip's energy
+            region (rows + w - 1, W + w - 1) starts at ``a[ar, ac]`` (``b[br, bc]``).
+        kernels: Window weights of the step's energies, shape (2, w, w), float32.
+        ring: Scratch, shape (2, w, W + w - 1), float32.
+        h: Scratch, shape (w, W + w - 1), float32.
+        out: Logit map (H, W), float32.
+        top, rows: The strip's output rows.
+        bias: ``bias[0]`` is written into the strip's rows first when ``init``.
+        init: First step of the strip.
+    """
+    w = kernels.shape[1]
+    width = out.shape[1]
+    ewidth = width + w - 1
+    pair = kind >= PAIR_SQUARE
+    if init:
+        out[top : top + rows] = bias[0]
+    for j in range(w - 1):
+        _energy_row(kind, a, ar, ac, b, br, bc, j, ring, j, ewidth)
+    for y in range(rows):
+        _energy_row(kind, a, ar, ac, b, br, bc, y + w - 1, ring, (y + w - 1) % w, ewidth)
+        yo = top + y
+        if w == 5:
+            s0, s1, s2, s3, s4 = y % 5, (y + 1) % 5, (y + 2) % 5, (y + 3) % 5, (y + 4) % 5
+            _columns5(kernels, 0, ring, s0, s1, s2, s3, s4, h, False, ewidth)
+            if pair:
+                _columns5(kernels, 1, ring, s0, s1, s2, s3, s4, h, True, ewidth)
+            for x in range(width):
+                out[yo, x] += h[0, x] + h[1, x + 1] + h[2, x + 2] + h[3, x + 3] + h[4, x + 4]
+        elif w == 3:
+            s0, s1, s2 = y % 3, (y + 1) % 3, (y + 2) % 3
+            _columns3(kernels, 0, ring, s0, s1, s2, h, False, ewidth)
+            if pair:
+                _columns3(kernels, 1, ring, s0, s1, s2, h, True, ewidth)
+            for x in range(width):
+                out[yo, x] += h[0, x] + h[1, x + 1] + h[2, x + 2]
+        else:
+            for e in range(2 if pair else 1):
+                for i in range(w):
+                    slot = (y + i) % w
+                    for j in range(w):
+                        c = kernels[e, i, j]
+                        for x in range(width):
+                            out[yo, x] += c * ring[e, slot, x + j]
