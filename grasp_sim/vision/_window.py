@@ -19,7 +19,7 @@ import llvmlite.binding as llvm
 import numba
 from numba import njit
 
-# Energy kinds of one step (see dense._Workspace): one response R, or the symmetric and
+# Energy kinds of one step (see workspace.Workspace): one response R, or the symmetric and
 # antisymmetric parts S, A of a mirror pair (whose responses are S + A and S - A).
 SQUARE, ABS, PAIR_SQUARE, PAIR_ABS = 0, 1, 2, 3
 

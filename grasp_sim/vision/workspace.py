@@ -1,0 +1,288 @@
+"""The dense map's workspace: buffers and the flat call list for one feature set, image size
+and energy (the responses as planned by ``passes``, then one compiled window step a filter
+or mirror pair, ``_window``), swept in strips of rows.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+
+import cv2
+import numpy as np
+
+from grasp_sim.vision.features import FeatureSet
+from grasp_sim.vision.filters import Energy
+from grasp_sim.vision.passes import Response, Term, energy_steps, first_passes, kernel_1d
+
+# Pixels per strip (the strips are of equal height): its few float32 buffers then fit in a
+# core's L2 cache (measured on 640x480: 5 strips of 96 rows beat whole-image passes by
+# 5-25% and 3, 4 or 8 strips by 0-5%, noisy; 2 MB L2 per core).
+_STRIP_PIXELS = 65_000
+
+_Call = tuple[Callable, tuple, dict]
+
+
+class _Pool:
+    """Equal-sized float32 buffers handed out and returned as the plan runs (fewer buffers,
+    so a strip's working set stays in cache)."""
+
+    def __init__(self, shape: tuple[int, int]):
+        self.shape, self.buffers, self.free = shape, [], []
+
+    def take(self) -> np.ndarray:
+        if not self.free:
+            self.buffers.append(np.empty(self.shape, dtype=np.float32))
+            return self.buffers[-1]
+        return self.free.pop()
+
+    def give(self, buffer: np.ndarray) -> None:
+        self.free.append(buffer)
+
+
+class Workspace:
+    """Buffers and the call list of ``window_logits`` for one feature set, image size and
+    energy, reused across calls: reused buffers spare page faults, and the planned calls keep
+    Python work out of the strip loop.
+
+    With squared energy a mirror pair (responses S + A and S - A, weights Ta and Tb) needs no
+    sum and difference maps: Ta (S + A)^2 + Tb (S - A)^2 = (Ta + Tb)(S^2 + A^2) + 2 (Ta - Tb) SA.
+    """
+
+    def __init__(self, fs: FeatureSet, height: int, width: int, energy: Energy):
+        self.fs, self.height, self.width, self.energy = fs, height, width, energy
+        r, rk, pad = fs.radius, fs.filter_radius, fs.pad
+        n_strips = -(-height * (width + 2 * r) // _STRIP_PIXELS)  # equal strips, ceil
+        self.strip = -(-height // max(1, n_strips))
+        n_channels = 3 if fs.uses_color else 1
+        self.ext8 = np.empty((height + 2 * pad, width + 2 * pad), dtype=np.uint8)
+        self.planes = {
+            name: np.empty((height + 2 * pad, width + 2 * pad), dtype=np.float32)
+            for name in ("Y", "Cb", "Cr")[:n_channels]
+        }
+        self.steps = energy_steps(fs)
+        self.first = first_passes(self.steps)
+        # Window kernels of every step (two for a pair), refilled from theta on each call:
+        # (a, b, sign) is T_a, T_a + T_b (sign 1) or 2 (T_a - T_b) (sign -1).
+        w = fs.window
+        self.kernel_sources: list[tuple[tuple[int, int, float], ...]] = []
+        for indices, _ in self.steps:
+            if len(indices) == 1:
+                self.kernel_sources.append(((indices[0], -1, 0.0),))
+            elif energy is Energy.SQUARED:
+                self.kernel_sources.append(((*indices, 1.0), (*indices, -1.0)))
+            else:
+                self.kernel_sources.append(((indices[0], -1, 0.0), (indices[1], -1, 0.0)))
+        self.step_kernels = np.zeros((len(self.steps), 2, w, w), dtype=np.float32)
+        self.ring = np.empty((2, w, width + 2 * r), dtype=np.float32)
+        self.columns = np.empty((w, width + 2 * r), dtype=np.float32)
+        self.bias = np.zeros(1, dtype=np.float32)  # read by each strip's first step
+        self.pool = _Pool((self.strip + 2 * (r + rk), width + 2 * (r + rk)))
+        self.calls: list[_Call] = []
+        self.out_args: list[list] = []  # kernel argument lists; item -5 is out
+        for top in range(0, height, self.strip):
+            self._plan_strip(top, min(self.strip, height - top))
+
+    def _plan_strip(self, top: int, rows: int) -> None:
+        """Appends the calls of one strip of output rows [top, top + rows)."""
+        fs, r, rk = self.fs, self.fs.radius, self.fs.filter_radius
+        hr, wc = rows + 2 * r, self.width + 2 * r  # the strip's energies: window reach
+        y0 = top + rk  # first plane row (and column rk) of that region
+        calls, pool = self.calls, self.pool
+        # Remaining uses of each term (by responses) and each first pass (by terms).
+        uses: dict[object, int] = {}
+        for _, responses in self.steps:
+            for resp in responses:
+                for _, term in resp if isinstance(resp, tuple) else ():
+                    uses[term] = uses.get(term, 0) + 1
+        for term in list(uses):
+            name = self.first[term][:2] + (term.plane,)
+            uses[name] = uses.get(name, 0) + 1
+        values: dict[object, tuple[np.ndarray, np.ndarray]] = {}  # key: (view, buffer)
+
+        def filter2d(src: np.ndarray, kernel: np.ndarray, buf: np.ndarray) -> np.ndarray:
+            dst = buf[: src.shape[0], : src.shape[1]]
+            calls.append((cv2.filter2D, (src, cv2.CV_32F, kernel), {"dst": dst}))
+            return dst
+
+        def release(key: object) -> None:
+            uses[key] -= 1
+            if uses[key] == 0:
+                pool.give(values.pop(key)[1])
+
+        def first_pass(term: Term) -> tuple[np.ndarray, tuple]:
+            """The shared first pass of ``term`` (with the margin its users' second passes
+            read) and its name."""
+            axis, key, _, vector = self.first[term]
+            name = (axis, key, term.plane)
+            if name not in values:
+                users = [t for t in self.first if self.first[t][:2] == (axis, key)]
+                users = [t for t in users if t.plane == term.plane]
+                plane = self.planes[term.plane]
+                k = len(vector) // 2
+                buf = pool.take()
+                if axis == "row":
+                    m = max(len(t.col) // 2 for t in users)  # rows the column passes read
+                    src = plane[y0 - m : y0 + hr + m, rk - k : rk + wc + k]
+                    view = filter2d(src, kernel_1d(vector, "row"), buf)[:, k : k + wc]
+                else:
+                    m = max(len(t.row) // 2 for t in users)
+                    src = plane[y0 - k : y0 + hr + k, rk - m : rk + wc + m]
+                    view = filter2d(src, kernel_1d(vector, "col"), buf)[k : k + hr]
+                values[name] = (view, buf)
+            return values[name][0], name
+
+        def term_value(term: Term) -> np.ndarray:
+            """The map of ``term`` over the energy region: its second pass."""
+            if term not in values:
+                axis, _, scale, _ = self.first[term]
+                inter, name = first_pass(term)
+                buf = pool.take()
+                if axis == "row":
+                    k = len(term.col) // 2
+                    m = (inter.shape[0] - hr) // 2
+                    src = inter[m - k : m + hr + k]
+                    view = filter2d(src, kernel_1d(term.col * scale, "col"), buf)[k : k + hr]
+                else:
+                    k = len(term.row) // 2
+                    m = (inter.shape[1] - wc) // 2
+                    src = inter[:, m - k : m + wc + k]
+                    view = filter2d(src, kernel_1d(term.row * scale, "row"), buf)[:, k : k + wc]
+                values[term] = (view, buf)
+                release(name)
+            return values[term][0]
+
+        def response(resp: Response, channel: str) -> tuple[np.ndarray, np.ndarray | None]:
+            """(map of the response over the strip's energy region, its buffer if owned)."""
+            if not isinstance(resp, tuple):  # one 2-D pass
+                kv, kh = resp.shape[0] // 2, resp.shape[1] // 2
+                src = self.planes[channel][y0 - kv : y0 + hr + kv, rk - kh : rk + wc + kh]
+                buf = pool.take()
+                kernel = np.ascontiguousarray(resp, dtype=np.float32)
+                return filter2d(src, kernel, buf)[kv : kv + hr, kh : kh + wc], buf
+            maps = [term_value(t) for _, t in resp]
+            if len(resp) == 1:
+                term = resp[0][1]
+                if uses[term] == 1:  # last use: take its buffer over
+                    uses[term] -= 1
+                    return values.pop(term)
+                release(term)
+                return maps[0], None
+            # A signed sum of terms: into the first term whose buffer is free after this.
+            into = next((t for _, t in resp if uses[t] == 1), None)
+            buf = values[into][1] if into is not None else pool.take()
+            dst = buf[:hr, :wc] if into is None else values[into][0]
+            if resp[1][0] > 0 and into is resp[0][1]:
+                calls.append((cv2.accumulate, (maps[1], dst), {}))  # the fastest in-place add
+            else:
+                op = cv2.add if resp[1][0] > 0 else cv2.subtract
+                calls.append((op, (maps[0], maps[1]), {"dst": dst}))
+            for _, t in resp:
+                if t is into:
+                    uses[t] -= 1
+                    values.pop(t)
+                else:
+                    release(t)
+            return dst, buf
+
+        from grasp_sim.vision import _window  # numba: imported on first use (0.3 s)
+
+        kinds = (
+            (_window.SQUARE, _window.PAIR_SQUARE)
+            if self.energy is Energy.SQUARED
+            else (_window.ABS, _window.PAIR_ABS)
+        )
+        for i, (indices, resps) in enumerate(self.steps):
+            channel = fs.bank[indices[0]].channel
+            maps = [response(resp, channel) for resp in resps]
+            (a, abuf), (b, bbuf) = maps[0], maps[-1]
+            args = [
+                kinds[len(indices) - 1],
+                *_located(a, pool),
+                *_located(b, pool),
+                self.step_kernels[i],
+                self.ring,
+                self.columns,
+                None,  # out: the caller's map, set on each call
+                top,
+                rows,
+                self.bias,
+                i == 0,
+            ]
+            calls.append((_window.window_step, args, {}))
+            self.out_args.append(args)
+            for buf in {id(x): x for x in (abuf, bbuf) if x is not None}.values():
+                pool.give(buf)
+        assert not values and len(pool.free) == len(pool.buffers), "plan leaked a buffer"
+
+    def extend(self, channels: np.ndarray) -> None:
+        """Fills the extended [0, 1] planes from the 8-bit channels (H, W, C)."""
+        pad = self.fs.pad
+        for index, plane in enumerate(self.planes.values()):
+            cv2.copyMakeBorder(
+                np.ascontiguousarray(channels[..., index]),
+                pad,
+                pad,
+                pad,
+                pad,
+                cv2.BORDER_REFLECT_101,
+                dst=self.ext8,
+            )
+            # As image.to_unit (same float32 values), in half its time.
+            cv2.multiply(self.ext8, 1.0, dst=plane, scale=1.0 / 255.0, dtype=cv2.CV_32F)
+
+    def window_logits(
+        self, out: np.ndarray, channels: np.ndarray, kernels: np.ndarray, bias: float
+    ) -> None:
+        """Writes ``bias + sum_f corr(E_f, Theta_f)`` into ``out`` (H, W), strip by strip.
+
+        Args:
+            out: Output, shape (H, W), float32.
+            channels: 8-bit channels, shape (H, W, C) (features.channels8).
+            kernels: Window weights, shape (F, window, window) (window_kernels).
+            bias: Intercept.
+        """
+        self.extend(channels)
+        for step, sources in zip(self.step_kernels, self.kernel_sources, strict=True):
+            for dst, (a, b, sign) in zip(step, sources, strict=False):  # singles: 1 of 2
+                if b < 0:
+                    np.copyto(dst, kernels[a])
+                elif sign > 0:
+                    np.add(kernels[a], kernels[b], out=dst)
+                else:  # 2 (Ta - Tb)
+                    np.subtract(kernels[a], kernels[b], out=dst)
+                    dst *= 2.0
+        self.bias[0] = bias
+        for args in self.out_args:
+            args[-5] = out
+        try:
+            for call, args, kwargs in self.calls:
+                call(*args, **kwargs)
+        finally:
+            for args in self.out_args:
+                args[-5] = None  # hold no reference to the caller's map
+
+
+def _located(view: np.ndarray, pool: _Pool) -> tuple[np.ndarray, int, int]:
+    """``(buffer, row, column)``: the pool buffer holding ``view`` and where the view starts."""
+    buffer = view.base if view.base is not None else view
+    assert any(buffer is b for b in pool.buffers), "a response outside the pool"
+    offset = (view.__array_interface__["data"][0] - buffer.__array_interface__["data"][0]) // 4
+    return buffer, *divmod(offset, buffer.shape[1])
+
+
+_local = threading.local()  # one workspace cache per thread: buffers are not shareable
+_CACHE_SIZE = 8
+
+
+def get_workspace(fs: FeatureSet, height: int, width: int, energy: Energy) -> Workspace:
+    """This thread's workspace for a feature set, image size and energy (the last 8 kept)."""
+    cache = getattr(_local, "cache", None)
+    if cache is None:
+        cache = _local.cache = {}
+    key = (fs, height, width, energy)
+    workspace = cache.pop(key, None) or Workspace(fs, height, width, energy)
+    cache[key] = workspace  # most recently used last
+    while len(cache) > _CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    return workspace
