@@ -94,16 +94,18 @@ def test_unknown_source_and_object_are_user_errors():
 
 
 @pytest.mark.parametrize(
-    "settings, failure",
+    "features, settings, failure",
     [
-        ({"pose": {"object_xy": [1.05, 0.35]}}, "ik_unreachable"),  # far back left: out of reach
-        ({"pose": {"object_xy": [1.2, -0.3]}}, "no_grasp_point"),  # out of the cameras' view
-        ({"scene": {"timestep": 0.1}}, "sim_unstable"),  # 50x the 2 ms step
+        ("oracle", {"pose": {"object_xy": [1.05, 0.35]}}, "ik_unreachable"),  # out of reach
+        ("oracle", {"pose": {"object_xy": [1.2, -0.3]}}, "no_grasp_point"),  # out of view
+        ("oracle", {"scene": {"timestep": 0.1}}, "sim_unstable"),  # 50x the 2 ms step
+        # A 64x48 pair is narrower than the block matcher's disparity range: nothing matches.
+        ("full", {"scene": {"width": 64, "height": 48}}, "no_disparity"),
     ],
 )
-def test_failure_codes_are_recorded(settings, failure):
-    """Unreachable, unseen and unstable episodes end as records with their failure code."""
-    rec = run_trial({"object": "box", "features": "oracle", "seed": 0, "settings": settings})
+def test_failure_codes_are_recorded(features, settings, failure):
+    """Unreachable, unseen, unmatched and unstable episodes end as records with their code."""
+    rec = run_trial({"object": "box", "features": features, "seed": 0, "settings": settings})
     assert rec["success"] is False
     assert rec["failure"] == failure
 
