@@ -1,0 +1,128 @@
+"""One labelled image: a scene drawn from a generator, rendered with its masks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from grasp_sim.dataset.plan import DatasetSpec
+
+# Synthetic images: the head jittered around its fixed pose (the view changes from image to
+# image, the 66 deg lens and 640x480 stay the episode's), the object scaled within a
+# plausible spread of real household sizes.
+SYNTHETIC_CAMERA_JITTER_M = 0.06  # [m] per axis; the object stays in view
+SYNTHETIC_CAMERA_JITTER_DEG = 6.0  # [deg]
+SCALE_RANGE = (0.85, 1.15)  # object scale factor, uniform
+MIN_GRASP_PIXELS = 20  # [px at 640x480] an image must show this much of the grasp region
+MAX_ATTEMPTS = 20  # redraws of a pose whose grasp region is hidden (e.g. a handle behind)
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One rendered training image.
+
+    Attributes:
+        rgb: Left image (H, W, 3) uint8.
+        grasp_mask: Good grasping points (H, W) bool.
+        object_mask: The object's silhouette (H, W) bool.
+        meta: JSON-ready description (object, scale, camera, lighting, object pose).
+    """
+
+    rgb: np.ndarray
+    grasp_mask: np.ndarray
+    object_mask: np.ndarray
+    meta: dict
+
+
+def scene_settings(spec: DatasetSpec):
+    """The world's SceneSettings for a split: jittered head (synthetic) or the robot's own
+    left camera with the arm in the scene (novel)."""
+    from grasp_sim.world.scene import SceneSettings
+
+    if spec.split == "synthetic":
+        return SceneSettings(
+            width=spec.width,
+            height=spec.height,
+            camera_jitter_m=SYNTHETIC_CAMERA_JITTER_M,
+            camera_jitter_deg=SYNTHETIC_CAMERA_JITTER_DEG,
+        )
+    return SceneSettings(with_robot=True, width=spec.width, height=spec.height)
+
+
+def render_sample(cls: str, rng: np.random.Generator, spec: DatasetSpec) -> Sample:
+    """Renders one image of ``cls`` with everything drawn from ``rng``.
+
+    Draws, in order: the scale (synthetic only), then the scene (build_scene: pose, camera
+    jitter, lighting, colours); a scene whose grasp region is hidden or tiny is redrawn
+    from the same generator, so the result still depends on the seed alone.
+    """
+    from grasp_sim.world.objects import get_object
+    from grasp_sim.world.scene import build_scene
+
+    base = get_object(cls)
+    settings = scene_settings(spec)
+    min_pixels = max(3, round(MIN_GRASP_PIXELS * spec.width * spec.height / (640 * 480)))
+    for attempt in range(1, MAX_ATTEMPTS + 1):
+        scale = float(rng.uniform(*SCALE_RANGE)) if spec.split == "synthetic" else 1.0
+        obj = scaled_object(base, scale) if scale != 1.0 else base
+        scene = build_scene(obj, rng, settings)
+        try:
+            grasp, whole = scene.render_masks("left")
+            if grasp.sum() < min_pixels:
+                continue
+            rgb = scene.render_rgb("left")
+            meta = _describe(scene, scale, attempt, grasp, whole)
+        finally:
+            scene.close()
+        return Sample(rgb, grasp, whole, meta)
+    raise RuntimeError(f"{cls}: grasp region hidden in {MAX_ATTEMPTS} drawn scenes")
+
+
+def scaled_object(obj, factor: float):
+    """``obj`` (an ObjectSpec) scaled about its frame origin by ``factor``, mass by factor^3.
+
+    Hand-written here because the object library has no scaling; the grasp height bands
+    scale with the object.
+    """
+
+    def band(rule):
+        return rule if isinstance(rule, str) else (rule[0] * factor, rule[1] * factor)
+
+    parts = tuple(
+        replace(
+            p,
+            visual=p.visual.copy().apply_scale(factor),
+            hulls=tuple(h.copy().apply_scale(factor) for h in p.hulls),
+            grasp=band(p.grasp),
+        )
+        for p in obj.parts
+    )
+    return replace(obj, parts=parts, mass_kg=obj.mass_kg * factor**3)
+
+
+def _describe(scene, scale: float, attempt: int, grasp: np.ndarray, whole: np.ndarray) -> dict:
+    """Manifest fields of a rendered scene (rounded to keep the manifest small)."""
+    m, d = scene.model, scene.data
+
+    def r(a) -> list:
+        return np.round(np.asarray(a, dtype=float), 6).tolist()
+
+    body = scene.object_body_id
+    return {
+        "object": scene.object_name,
+        "scale": round(scale, 6),
+        "attempts": attempt,
+        "grasp_pixels": int(grasp.sum()),
+        "object_pixels": int(whole.sum()),
+        "camera": {"K": r(scene.rig.K), "T_world_camera": r(scene.rig.T_world_left)},
+        "lighting": {
+            "headlight_ambient": r(m.vis.headlight.ambient),
+            "headlight_diffuse": r(m.vis.headlight.diffuse),
+            "lights": [
+                {"pos": r(m.light_pos[i]), "dir": r(m.light_dir[i]), "diffuse": r(diff)}
+                for i, diff in enumerate(m.light_diffuse)
+            ],
+        },
+        "object_pose": {"pos": r(d.xpos[body]), "quat": r(d.xquat[body])},
+    }

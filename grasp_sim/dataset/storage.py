@@ -1,0 +1,157 @@
+"""The on-disk format of a dataset folder: file names, atomic writes, locking, manifest.
+
+Everything here writes through a temporary name and a rename, so a reader (or a resumed
+run) sees whole files or none.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+
+from grasp_sim.exceptions import DatasetError, OutputDirError
+
+if TYPE_CHECKING:
+    from grasp_sim.dataset.plan import DatasetSpec
+
+FORMAT = "grasp_sim.dataset"
+VERSION = 1
+HEADER_FILE = "dataset.json"
+MANIFEST_FILE = "manifest.jsonl"
+SUBDIRS = {"image": "images", "mask": "masks", "object_mask": "objects"}
+TMP_SUFFIX = ".tmp"
+LOCK_FILE = ".lock"
+
+
+def file_names(index: int) -> dict[str, str]:
+    """Relative paths of an image's files: {"image", "mask", "object_mask"}."""
+    return {key: f"{sub}/{index:05d}.png" for key, sub in SUBDIRS.items()}
+
+
+# --- atomic file writes -------------------------------------------------------------
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Writes ``data`` to ``path`` through a temporary file and a rename."""
+    tmp = path.with_name(path.name + TMP_SUFFIX)
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+    os.replace(tmp, path)
+
+
+def write_png(path: Path, image: np.ndarray) -> None:
+    """Writes an RGB (H, W, 3) or grey/bool (H, W) image as PNG, atomically."""
+    if image.dtype == bool:
+        image = image.astype(np.uint8) * 255
+    elif image.ndim == 3:
+        image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode(".png", image)
+    if not ok:
+        raise RuntimeError(f"PNG encoding failed for {path}")
+    write_atomic(path, buf.tobytes())
+
+
+def _write_json(path: Path, obj: dict) -> None:
+    write_atomic(path, (json.dumps(obj, indent=2) + "\n").encode())
+
+
+# --- the output folder ----------------------------------------------------------------
+
+
+def _prepare(out: Path, spec: DatasetSpec) -> None:
+    """Checks that ``out`` is new, empty or this very dataset, and makes its folders."""
+    if out.exists() and not out.is_dir():
+        raise OutputDirError(f"{out} exists and is not a folder")
+    header_path = out / HEADER_FILE
+    if header_path.exists():
+        try:
+            old = json.loads(header_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise DatasetError(f"{header_path} is unreadable ({exc}); not overwriting") from exc
+        mine = spec.identity()
+        theirs = {k: old.get(k) for k in mine}
+        if theirs != mine:
+            diff = ", ".join(f"{k}={theirs[k]!r}" for k in mine if theirs[k] != mine[k])
+            raise DatasetError(
+                f"{out} holds another dataset ({diff}); use another --out or the same arguments"
+            )
+    elif out.exists() and any(out.iterdir()):
+        raise OutputDirError(f"{out} is not empty and holds no grasp_sim dataset; not writing")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for sub in SUBDIRS.values():
+            (out / sub).mkdir(exist_ok=True)
+        probe = out / (".write-probe" + TMP_SUFFIX)
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputDirError(f"cannot write to {out}: {exc.strerror or exc}") from exc
+
+
+@contextmanager
+def _exclusive(out: Path) -> Iterator[None]:
+    """Holds an exclusive lock on the folder for one run (released even by a killed process:
+    flock locks die with their file descriptor)."""
+    fh = open(out / LOCK_FILE, "w")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise DatasetError(
+            f"another run is writing to {out}; wait for it to finish or use another --out"
+        ) from None
+    try:
+        yield
+    finally:
+        fh.close()
+
+
+def _remove_partial_files(out: Path) -> int:
+    """Deletes temporary files an interrupted run left behind; returns how many."""
+    count = 0
+    for folder in (out, *(out / sub for sub in SUBDIRS.values())):
+        for tmp in folder.glob("*" + TMP_SUFFIX):
+            tmp.unlink()
+            count += 1
+    return count
+
+
+def _finished_rows(out: Path) -> dict[int, dict]:
+    """Manifest rows whose files are all present (a torn last line is dropped)."""
+    path = out / MANIFEST_FILE
+    rows: dict[int, dict] = {}
+    if not path.exists():
+        return rows
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except ValueError:
+            continue  # the line an interrupted append left half-written
+        if all((out / row[key]).is_file() for key in SUBDIRS):
+            rows[int(row["index"])] = row
+    return rows
+
+
+def _write_manifest(out: Path, rows: dict[int, dict]) -> None:
+    text = "".join(json.dumps(rows[i], sort_keys=True) + "\n" for i in sorted(rows))
+    write_atomic(out / MANIFEST_FILE, text.encode())
+
+
+def _header(spec: DatasetSpec, rows: dict[int, dict]) -> dict:
+    from grasp_sim import __version__
+
+    return {
+        **spec.identity(),
+        "size": spec.size,
+        "done": len(rows),
+        "complete": len(rows) == spec.size,
+        "generator": f"grasp_sim {__version__}",
+    }
