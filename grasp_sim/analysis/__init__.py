@@ -7,7 +7,10 @@
 - ``timing``: seconds to classify a 640x480 image against the feature count.
 - ``figures``: the PNG figures and Markdown/CSV tables.
 - ``paper``: the paper's published numbers.
-- ``reproduce``: the whole reproduction behind ``grasp-sim reproduce``.
+- ``report``: REPORT.md, its sentences generated from the numbers.
+- ``reproduce``: the whole reproduction behind ``grasp-sim reproduce``, in stages:
+  ``settings`` (what to run), ``analyses`` (train and evaluate), ``tables``, ``plots``
+  (figure files) and ``headline`` (the numbers results.json and REPORT.md quote).
 """
 
 from grasp_sim.analysis.accuracy import (
