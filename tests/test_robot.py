@@ -120,3 +120,42 @@ def test_asset_home_keyframe_is_home_qpos():
     model = mujoco.MjModel.from_xml_path(str(WAM_XML))
     key = model.key("home")
     assert np.allclose(key.qpos[:7], HOME_QPOS) and np.allclose(key.qpos[7:], 0.0)
+
+
+def test_arm_links_are_stopped_by_the_table():
+    """A move that would sweep the forearm and wrist through the table top ends on it.
+
+    The goal puts the forearm 18 cm into the table; the links' collision geoms (and the hand)
+    must touch the table and stop there, within 5 mm, with no MuJoCo warning.
+    """
+    model, data = build_scene(None)
+    h = RobotHandles.from_model(model)
+    table = model.geom("table").id
+    goal = np.array([-0.12, 1.96, 0.0, 1.06, 0.24, 1.49, 0.0])
+    n = int(1.5 / model.opt.timestep)
+    touched, deepest = set(), 0.0
+    for i in range(n + int(0.5 / model.opt.timestep)):
+        data.ctrl[h.arm_act] = min_jerk(HOME_QPOS, goal, min(1.0, (i + 1) / n))
+        mujoco.mj_step(model, data)
+        for c in data.contact[: data.ncon]:
+            if table in (c.geom1, c.geom2):
+                other = c.geom2 if c.geom1 == table else c.geom1
+                touched.add(model.body(model.geom_bodyid[other]).name)
+                deepest = min(deepest, c.dist)
+    assert any(name.startswith(f"{PREFIX}link") for name in touched), touched
+    assert deepest > -0.005
+    assert data.warning.number.sum() == 0
+
+
+def test_arm_links_never_collide_with_each_other_or_the_hand():
+    """Every robot collision geom has contype 2 / conaffinity 1: no self-contact pairs."""
+    model, _ = build_scene(None)
+    robot = [
+        g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name.startswith(PREFIX)
+    ]
+    colliding = [g for g in robot if model.geom_contype[g] or model.geom_conaffinity[g]]
+    links = {model.body(model.geom_bodyid[g]).name for g in colliding}
+    assert {f"{PREFIX}link{i}" for i in range(3, 8)} <= links
+    for a in colliding:
+        for b in colliding:
+            assert not (model.geom_contype[a] & model.geom_conaffinity[b])

@@ -24,6 +24,11 @@
         <geom group="3" contype="2" conaffinity="1" density="0" condim="4" friction="1 0.02 0.0001"
               solref="0.004 1" solimp="0.95 0.99 0.001"/>
       </default>
+      <default class="link">
+        <!-- The arm's links from the upper arm on (the visual shapes): like the hand they
+             touch the table and objects (contype 1) but never each other or the hand. -->
+        <geom group="3" contype="2" conaffinity="1" density="0"/>
+      </default>
       <default class="wrist">
         <joint armature="0.05" damping="0.2"/>
         <position kp="300" kv="15" forcerange="-15 15"/>
@@ -66,26 +71,32 @@
             <inertial pos="0 0 0.3" mass="1.8023" diaginertia="0.03846 0.03846 0.001825"/>
             <joint name="j3" axis="0 0 1" range="-2.8 2.8"/>
             <geom class="visual" fromto="0 0 0.05 0 0 0.55" size="0.045"/>
+            <geom class="link" type="capsule" fromto="0 0 0.05 0 0 0.55" size="0.045"/>
             <!-- DH row 3: a=0.045, d=0.55, alpha=-pi/2 -->
             <body name="link4" pos="0.045 0 0.55" quat="0.707107 -0.707107 0 0" gravcomp="1">
               <inertial pos="-0.045 -0.15 0" mass="2.4007" diaginertia="0.018966 0.00192 0.018966"/>
               <joint name="j4" axis="0 0 1" range="-0.9 3.1"/>
               <geom class="visual" type="sphere" size="0.05"/>
               <geom class="visual" fromto="-0.045 0 0 -0.045 -0.3 0" size="0.04"/>
+              <geom class="link" type="sphere" size="0.05"/>
+              <geom class="link" type="capsule" fromto="-0.045 0 0 -0.045 -0.3 0" size="0.04"/>
               <!-- DH rows 4 and 5: a=-0.045, alpha=pi/2, then d=0.3 along J5's axis; the
                    0.3 m slide is moved before J5 (it lies on J5's axis, so it commutes). -->
               <body name="link5" pos="-0.045 -0.3 0" quat="0.707107 0.707107 0 0" gravcomp="1">
                 <inertial pos="0 0 0" mass="0.12376" diaginertia="7.92e-5 7.92e-5 7.92e-5"/>
                 <joint name="j5" class="wrist" axis="0 0 1" range="-4.8 1.3"/>
                 <geom class="visual" type="sphere" size="0.04"/>
+                <geom class="link" type="sphere" size="0.04"/>
                 <body name="link6" quat="0.707107 -0.707107 0 0" gravcomp="1">  <!-- Rx(-pi/2) -->
                   <inertial pos="0 0 0" mass="0.41797" diaginertia="3.90e-4 3.90e-4 3.34e-4"/>
                   <joint name="j6" class="wrist" axis="0 0 1" range="-1.57 1.57"/>
                   <geom class="visual" type="cylinder" size="0.04 0.04"/>
+                  <geom class="link" type="cylinder" size="0.04 0.04"/>
                   <body name="link7" quat="0.707107 0.707107 0 0" gravcomp="1">  <!-- Rx(pi/2) -->
                     <inertial pos="0 0 0.05" mass="0.068648" diaginertia="2.97e-5 2.97e-5 5.49e-5"/>
                     <joint name="j7" class="flange" axis="0 0 1" range="-2.95 2.95"/>
                     <geom class="visual" type="cylinder" size="0.04 0.01" pos="0 0 0.05"/>
+                    <geom class="link" type="cylinder" size="0.04 0.01" pos="0 0 0.05"/>
                     <!-- Wrist flange, DH row 7: d=0.06 -->
                     <site name="flange" pos="0 0 0.06" size="0.005" group="4"/>
 
