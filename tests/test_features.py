@@ -170,6 +170,24 @@ def test_dense_agrees_for_other_windows(window, energy):
     np.testing.assert_allclose(dense, reference, atol=LOGIT_ATOL, rtol=0)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_dense_agrees_for_filter_subsets(seed):
+    """Random subsets of the paper's filters (as the timing sweep builds) plan other passes
+    (which filters share a first pass, which second pass the window step does): same logits."""
+    from grasp_sim.vision import PAPER_FILTERS, FeatureSet
+
+    rng = np.random.default_rng(20 + seed)
+    chosen = sorted(rng.choice(len(PAPER_FILTERS), size=int(rng.integers(2, 12)), replace=False))
+    fs = FeatureSet(f"subset{seed}", tuple(PAPER_FILTERS[i] for i in chosen), (3, 5)[seed % 2])
+    image = _random_image((29, 37), seed=30 + seed)
+    theta = rng.normal(size=fs.dim)
+    x = materialize(image, fs, _all_pixels(29, 37)).astype(np.float64)
+    reference = (x @ theta - 0.25).reshape(29, 37)
+    np.testing.assert_allclose(
+        dense_logit_map(image, fs, theta, -0.25), reference, atol=LOGIT_ATOL, rtol=0
+    )
+
+
 def test_dense_agrees_at_640x480():
     """One full-size check of the strip-wise dense path on the full set."""
     fs = get_feature_set("full")

@@ -22,6 +22,9 @@ from numba import njit
 # Energy kinds of one step (see workspace.Workspace): one response R, or the symmetric and
 # antisymmetric parts S, A of a mirror pair (whose responses are S + A and S - A).
 SQUARE, ABS, PAIR_SQUARE, PAIR_ABS = 0, 1, 2, 3
+# How the step finds response ``a``: a ready map, or the first pass of a separable response
+# whose second pass (along columns or rows) the step does itself.
+READY, COLUMNS, ROWS = 0, 1, 2
 
 
 def _tune_llvm() -> None:
@@ -46,15 +49,60 @@ _JIT = {"cache": True, "fastmath": True, "boundscheck": False, "nogil": True}
 
 
 @njit(inline="always", **_JIT)
-def _energy_row(kind, a, ar, ac, b, br, bc, j, ring, slot, width):
-    """Energy row ``j`` of the step into ``ring[:, slot]``: one row (two for a pair).
+def _pass_row(a, ar, ac, mode, taps, n, j, tmp, width):
+    """Response row ``j`` of ``a``: the map's own row (mode READY), or the second pass of a
+    separable response over its first-pass map, along columns (COLUMNS) or rows (ROWS),
+    computed into ``tmp``."""
+    if mode == READY:
+        return a[ar + j, ac : ac + width]
+    if mode == COLUMNS:
+        r0 = a[ar + j, ac : ac + width]
+        if n == 3:
+            r1, r2 = a[ar + j + 1, ac : ac + width], a[ar + j + 2, ac : ac + width]
+            for x in range(width):
+                tmp[x] = taps[0] * r0[x] + taps[1] * r1[x] + taps[2] * r2[x]
+        elif n == 5:
+            r1, r2 = a[ar + j + 1, ac : ac + width], a[ar + j + 2, ac : ac + width]
+            r3, r4 = a[ar + j + 3, ac : ac + width], a[ar + j + 4, ac : ac + width]
+            for x in range(width):
+                tmp[x] = (taps[0] * r0[x] + taps[1] * r1[x] + taps[2] * r2[x] + taps[3] * r3[x]
+                          + taps[4] * r4[x])  # fmt: skip
+        else:
+            for x in range(width):
+                tmp[x] = taps[0] * r0[x]
+            for i in range(1, n):
+                r = a[ar + j + i, ac : ac + width]
+                c = taps[i]
+                for x in range(width):
+                    tmp[x] += c * r[x]
+    else:
+        r = a[ar + j, ac : ac + width + n - 1]
+        if n == 3:
+            for x in range(width):
+                tmp[x] = taps[0] * r[x] + taps[1] * r[x + 1] + taps[2] * r[x + 2]
+        elif n == 5:
+            for x in range(width):
+                tmp[x] = (taps[0] * r[x] + taps[1] * r[x + 1] + taps[2] * r[x + 2]
+                          + taps[3] * r[x + 3] + taps[4] * r[x + 4])  # fmt: skip
+        elif n == 7:
+            for x in range(width):
+                tmp[x] = (taps[0] * r[x] + taps[1] * r[x + 1] + taps[2] * r[x + 2]
+                          + taps[3] * r[x + 3] + taps[4] * r[x + 4] + taps[5] * r[x + 5]
+                          + taps[6] * r[x + 6])  # fmt: skip
+        else:
+            for x in range(width):
+                tmp[x] = taps[0] * r[x]
+            for t in range(1, n):
+                c = taps[t]
+                for x in range(width):
+                    tmp[x] += c * r[x + t]
+    return tmp
 
-    Indexing note (here and below): an index that is a loop counter plus constants lets LLVM
-    drop numba's negative-index wraparound and vectorize; ``a[row, ac + x]`` with a run-time
-    ``ac`` does not (4x slower), so such rows are read through views.
-    """
+
+@njit(inline="always", **_JIT)
+def _energy_row(kind, ra, rb, ring, slot, width):
+    """Energy row of the step into ``ring[:, slot]`` from its response row(s)."""
     e0, e1 = ring[0, slot], ring[1, slot]
-    ra, rb = a[ar + j, ac : ac + width], b[br + j, bc : bc + width]
     if kind == SQUARE:
         for x in range(width):
             e0[x] = ra[x] * ra[x]
@@ -112,7 +160,8 @@ def _columns3(k, e, ring, s0, s1, s2, h, add, width):
 
 
 @njit(**_JIT)
-def window_step(kind, a, ar, ac, b, br, bc, kernels, ring, h, out, top, rows, bias, init):
+def window_step(kind, a, ar, ac, mode, taps, n, b, br, bc, kernels, ring, h, tmp, out, top, rows,
+                bias, init):  # fmt: skip
     """Adds one step's window correlations into ``out[top : top + rows]``.
 
     Windows of 3 and 5 run as column sums (fast); any other odd window as one pass a tap.
@@ -121,9 +170,13 @@ def window_step(kind, a, ar, ac, b, br, bc, kernels, ring, h, out, top, rows, bi
         kind: SQUARE, ABS (one response ``a``) or PAIR_SQUARE, PAIR_ABS (parts ``a``, ``b``).
         a, b: float32 buffers holding the responses; the response over the strip's energy
             region (rows + w - 1, W + w - 1) starts at ``a[ar, ac]`` (``b[br, bc]``).
+        mode, taps, n: READY, or ``a`` holds a first pass and the step does the second
+            (COLUMNS or ROWS) with ``taps[:n]``, the region then starting at ``a[ar, ac]``
+            before the pass (n - 1 extra rows or columns).
         kernels: Window weights of the step's energies, shape (2, w, w), float32.
         ring: Scratch, shape (2, w, W + w - 1), float32.
         h: Scratch, shape (w, W + w - 1), float32.
+        tmp: Scratch, shape (W + w - 1,), float32.
         out: Logit map (H, W), float32.
         top, rows: The strip's output rows.
         bias: ``bias[0]`` is written into the strip's rows first when ``init``.
@@ -135,10 +188,12 @@ def window_step(kind, a, ar, ac, b, br, bc, kernels, ring, h, out, top, rows, bi
     pair = kind >= PAIR_SQUARE
     if init:
         out[top : top + rows] = bias[0]
-    for j in range(w - 1):
-        _energy_row(kind, a, ar, ac, b, br, bc, j, ring, j, ewidth)
-    for y in range(rows):
-        _energy_row(kind, a, ar, ac, b, br, bc, y + w - 1, ring, (y + w - 1) % w, ewidth)
+    for y in range(-(w - 1), rows):
+        j = y + w - 1  # energy row
+        ra = _pass_row(a, ar, ac, mode, taps, n, j, tmp, ewidth)
+        _energy_row(kind, ra, b[br + j, bc : bc + ewidth], ring, j % w, ewidth)
+        if y < 0:
+            continue
         yo = top + y
         if w == 5:
             s0, s1, s2, s3, s4 = y % 5, (y + 1) % 5, (y + 2) % 5, (y + 3) % 5, (y + 4) % 5

@@ -10,17 +10,20 @@ Speed (numbers: ``grasp-sim bench classify``):
 * the filter responses are OpenCV 1-D and 2-D passes, as few as possible (``passes``);
 * with squared energy a mirror pair needs only S^2 + A^2 and S A (``workspace``);
 * energies and window correlations are one compiled step a filter or pair (``_window``):
-  the energies never become maps;
+  the energies never become maps, and a separable response that no other filter shares
+  gets its second 1-D pass inside the step, so it never becomes a map either;
 * the image is swept in strips of rows so a strip's buffers stay in cache, and every call of
   the strip loop (its views, kernels and buffers) is planned once per feature set and image
   size, so a map is a flat list of calls (``workspace``).
 
-Measured (``full``, 640x480, one thread, per-call minima): the window steps are about half
-of the time (20 x 25 multiply-adds a pixel at ~30 G/s), the OpenCV responses 45%, the
-extended planes 5%. With OpenCV correlations instead of the compiled step (an energy map, a
-cv2.filter2D and a cv2.accumulate a filter) the map took 1.3x as long; also tried and slower:
-cv2.dnn convolutions (20 -> 1 and depthwise), a BLAS product over offsets, the FFT, uint8
-input to the first passes, a 25-tap direct loop in place of the column sums.
+Measured (``full``, 640x480, one thread, per-call minima): the window steps are about 70%
+of the time (20 x 25 multiply-adds a pixel at ~30 G/s, plus 7 second passes), the OpenCV
+passes 22%, the extended planes and Python 8%. With OpenCV correlations instead of the
+compiled step (an energy map, a cv2.filter2D and a cv2.accumulate a filter) the map took 1.4x
+as long. Tried and slower: cv2.dnn convolutions (20 -> 1 and depthwise), a BLAS product over
+offsets, the FFT, uint8 input to the first passes, a 25-tap direct loop in place of the
+column sums, and one sweep down the image doing every filter a row (all 20 filters' rings
+outgrow L1, and each energy row is then read 5 times from L2: 9.0 ms against 8.8).
 """
 
 from __future__ import annotations

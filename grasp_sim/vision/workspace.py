@@ -76,6 +76,7 @@ class Workspace:
         self.step_kernels = np.zeros((len(self.steps), 2, w, w), dtype=np.float32)
         self.ring = np.empty((2, w, width + 2 * r), dtype=np.float32)
         self.columns = np.empty((w, width + 2 * r), dtype=np.float32)
+        self.row = np.empty(width + 2 * r, dtype=np.float32)  # a response row
         self.bias = np.zeros(1, dtype=np.float32)  # read by each strip's first step
         self.pool = _Pool((self.strip + 2 * (r + rk), width + 2 * (r + rk)))
         self.calls: list[_Call] = []
@@ -194,15 +195,36 @@ class Workspace:
         )
         for i, (indices, resps) in enumerate(self.steps):
             channel = fs.bank[indices[0]].channel
-            maps = [response(resp, channel) for resp in resps]
-            (a, abuf), (b, bbuf) = maps[0], maps[-1]
+            term = _own_term(resps) if len(indices) == 1 else None
+            if term is not None and uses[term] == 1 and term not in values:
+                # One separable response used nowhere else: the step does its second pass.
+                axis, _, scale, _ = self.first[term]
+                inter, name = first_pass(term)
+                if axis == "row":  # the first pass ran along rows: columns are left
+                    factor = term.col * scale
+                    m, k = (inter.shape[0] - hr) // 2, len(factor) // 2
+                    a, mode = inter[m - k :], _window.COLUMNS
+                else:
+                    factor = term.row * scale
+                    m, k = (inter.shape[1] - wc) // 2, len(factor) // 2
+                    a, mode = inter[:, m - k :], _window.ROWS
+                taps = np.zeros(8, dtype=np.float32)
+                taps[: len(factor)] = factor
+                second = (mode, taps, len(factor))
+                (b, bbuf), abuf = (a, None), None
+            else:
+                maps = [response(resp, channel) for resp in resps]
+                (a, abuf), (b, bbuf) = maps[0], maps[-1]
+                second = (_window.READY, np.zeros(8, dtype=np.float32), 1)
             args = [
                 kinds[len(indices) - 1],
                 *_located(a, pool),
+                *second,
                 *_located(b, pool),
                 self.step_kernels[i],
                 self.ring,
                 self.columns,
+                self.row,
                 None,  # out: the caller's map, set on each call
                 top,
                 rows,
@@ -211,6 +233,9 @@ class Workspace:
             ]
             calls.append((_window.window_step, args, {}))
             self.out_args.append(args)
+            if second[0] != _window.READY:
+                uses[term] -= 1
+                release(name)
             for buf in {id(x): x for x in (abuf, bbuf) if x is not None}.values():
                 pool.give(buf)
         assert not values and len(pool.free) == len(pool.buffers), "plan leaked a buffer"
@@ -261,6 +286,14 @@ class Workspace:
         finally:
             for args in self.out_args:
                 args[-5] = None  # hold no reference to the caller's map
+
+
+def _own_term(responses: tuple[Response, ...]) -> Term | None:
+    """The term of a single-filter step whose response is exactly one term, or None."""
+    resp = responses[0]
+    if isinstance(resp, tuple) and len(resp) == 1 and resp[0][0] == 1:
+        return resp[0][1]
+    return None
 
 
 def _located(view: np.ndarray, pool: _Pool) -> tuple[np.ndarray, int, int]:
