@@ -30,7 +30,12 @@ def register(commands, bench) -> None:
     p = bench.add_parser("classify", help="dense vs materialized classification speed, 640x480")
     p.add_argument("--features", default="all", help="comma-separated feature sets or 'all'")
     p.add_argument("--repeats", type=int, default=15, help="dense runs per set (median)")
-    p.add_argument("--materialized-repeats", type=int, default=3, help="materialized runs per set")
+    p.add_argument(
+        "--materialized-repeats",
+        type=int,
+        default=3,
+        help="materialized runs per set (alternating with the dense runs)",
+    )
     p.add_argument(
         "--fit-pixels",
         type=int,

@@ -2,7 +2,9 @@
 
 Everything runs on one thread (OpenCV and BLAS), on a fixed synthetic 640x480 image with
 fixed random weights, and reports medians over repeats. The machine may be shared, so the
-median (not the minimum) is the number to quote.
+median (not the minimum) is the number to quote; the dense and materialized runs alternate
+(a share of the dense runs, then one materialized run) so their ratio is taken under the same
+load.
 """
 
 from __future__ import annotations
@@ -72,15 +74,27 @@ def synthetic_scene(
     return image, mask.astype(bool)
 
 
-def _median_s(run: Callable[[], object], repeats: int) -> tuple[float, float]:
-    """Median wall-clock and thread-CPU seconds of ``repeats`` calls."""
-    wall, cpu = [], []
-    for _ in range(max(1, repeats)):
-        start, start_cpu = time.perf_counter(), time.thread_time()
-        run()
-        cpu.append(time.thread_time() - start_cpu)
-        wall.append(time.perf_counter() - start)
-    return float(np.median(wall)), float(np.median(cpu))
+def _interleaved_medians(
+    dense: Callable[[], object], materialized: Callable[[], object], repeats: int, rounds: int
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Median (wall, CPU) seconds of both paths, timed in alternating rounds (a share of the
+    dense runs, then one materialized run) so that both see the same load on a shared
+    machine and their ratio holds still."""
+    rounds = max(1, rounds)
+    times: dict[str, list[tuple[float, float]]] = {"dense": [], "materialized": []}
+    for i in range(rounds):
+        share = repeats // rounds + (i < repeats % rounds)
+        times["dense"] += [_time_s(dense) for _ in range(max(1, share))]
+        times["materialized"].append(_time_s(materialized))
+    medians = [tuple(float(np.median(c)) for c in zip(*t, strict=True)) for t in times.values()]
+    return medians[0], medians[1]
+
+
+def _time_s(run: Callable[[], object]) -> tuple[float, float]:
+    """Wall-clock and thread-CPU seconds of one call."""
+    start, start_cpu = time.perf_counter(), time.thread_time()
+    run()
+    return time.perf_counter() - start, time.thread_time() - start_cpu
 
 
 def fit_sample(
@@ -131,11 +145,11 @@ def bench_classify(
                 image, _ = synthetic_scene(rng)
                 theta = rng.normal(size=fs.dim) / np.sqrt(fs.dim)
                 dense_logit_map(image, fs, theta, 0.0)  # warm caches and allocations
-                dense, dense_cpu = _median_s(
-                    partial(dense_logit_map, image, fs, theta, 0.0), repeats
-                )
-                mat, mat_cpu = _median_s(
-                    partial(_materialized, image, fs, theta, 0.0), materialized_repeats
+                (dense, dense_cpu), (mat, mat_cpu) = _interleaved_medians(
+                    partial(dense_logit_map, image, fs, theta, 0.0),
+                    partial(_materialized, image, fs, theta, 0.0),
+                    repeats,
+                    materialized_repeats,
                 )
                 fit_s = None
                 if fit_pixels > 0:
