@@ -26,7 +26,6 @@ Failure codes of the record (``failure``; ``None`` on success):
 
 from __future__ import annotations
 
-import dataclasses
 import time
 import zlib
 from collections.abc import Callable, Mapping
@@ -35,9 +34,18 @@ from typing import Any
 
 import numpy as np
 
-from grasp_sim.exceptions import ConfigError, UnknownNameError
+from grasp_sim.episode_settings import EpisodeSettings
+from grasp_sim.picking import (
+    BASELINES,
+    _classifier,
+    _true_surface_point,
+    check_source,
+    choose_grasp_pixel,
+    workspace_roi,
+)
+from grasp_sim.picking import SNAP_SURFACE_TOL_M as SNAP_SURFACE_TOL_M
+from grasp_sim.picking import TABLE_EDGE_INSET_M as TABLE_EDGE_INSET_M
 
-BASELINES = ("oracle", "random")
 FAILURE_CODES = (
     "no_grasp_point",
     "no_disparity",
@@ -60,124 +68,6 @@ RECORD_KEYS = (
     "timings",
 )
 TIMING_KEYS = ("build_s", "render_s", "classify_s", "stereo_s", "ik_s", "sim_s", "total_s")
-
-
-@dataclass(frozen=True)
-class EpisodeSettings:
-    """How one episode runs. Variants through ``dataclasses.replace``.
-
-    Attributes:
-        threshold: Good grasp points have ``P(z=1|x) >= threshold`` (paper Figure 3: 0.98).
-        min_region_px: Good-point components smaller than this are dropped [px].
-        settle_s: Physics time for the object to come to rest before the images [s].
-        scene: Overrides of :class:`grasp_sim.world.scene.SceneSettings` fields
-            (e.g. ``workspace_half_extent``, ``yaw_range_deg``, ``randomize_lighting``).
-        grasp: Overrides of :class:`grasp_sim.control.grasp.GraspSettings` fields
-            (e.g. ``hold_s``, ``joint_noise_rad``).
-        roi_margin_m: Good points are looked for only where the workspace box (the
-            object patch grown by this margin, from the table top up to ``roi_height_m``)
-            projects into the left image; None looks everywhere. The robot knows where its
-            table is (the paper's camera is fixed and the objects are placed on taped
-            marks), and without this the far table edge, a strong edge filter response,
-            is often the upper-rightmost "good" point.
-        roi_height_m: Height of the workspace box above the table top [m].
-        snap_px: A classifier's good points straddle an object's silhouette by a few
-            pixels (its filter and window footprint), so the upper-rightmost pick often sits
-            just off the object, on the table behind it; stereo then takes the nearest
-            surface within this radius [px]. 6 px put 96% (full) and 100% (hyp12) of the
-            triangulated picks within 10 mm of the object on the validation scenes, against
-            18% and 39% without it. 0 triangulates the pixel's own surface.
-        grasp_region: How a mesh file's good grasping points are marked (see
-            :func:`grasp_sim.world.objects.get_object`); None = its documented default.
-    """
-
-    threshold: float = 0.98
-    min_region_px: int = 20
-    settle_s: float = 0.3
-    scene: Mapping[str, Any] = field(default_factory=dict)
-    grasp: Mapping[str, Any] = field(default_factory=dict)
-    roi_margin_m: float | None = 0.08
-    roi_height_m: float = 0.30
-    snap_px: int = 6
-    grasp_region: str | None = None
-
-    @classmethod
-    def from_dict(cls, settings: Mapping[str, Any] | None) -> EpisodeSettings:
-        """Builds settings from an experiment config's tables.
-
-        Accepted keys: this class's fields, plus ``pose`` (scene keys
-        ``workspace_half_extent``, ``yaw_range_deg``, ``object_xy``) and ``lighting``
-        (``randomize`` -> ``randomize_lighting``, ``shadows``, ``randomize_colors``), which
-        are folded into ``scene``. Unknown keys raise :class:`ConfigError`.
-        """
-        d = dict(settings or {})
-        scene = dict(d.pop("scene", {}) or {})
-        scene.update(_rename(d.pop("pose", {}) or {}, _POSE_KEYS, "pose"))
-        scene.update(_rename(d.pop("lighting", {}) or {}, _LIGHTING_KEYS, "lighting"))
-        grasp = dict(d.pop("grasp", {}) or {})
-        known = {f.name for f in dataclasses.fields(cls)} - {"scene", "grasp"}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigError(
-                f"unknown episode setting(s) {', '.join(unknown)}; known: "
-                f"{', '.join(sorted(known | {'scene', 'grasp', 'pose', 'lighting'}))}"
-            )
-        out = cls(scene=scene, grasp=grasp, **d)
-        out.scene_settings()  # validate field names now, not in a worker
-        out.grasp_settings()
-        return out
-
-    def scene_settings(self):
-        """The :class:`SceneSettings` of the episode (always with the robot)."""
-        from grasp_sim.world.scene import SceneSettings
-
-        return _replace(SceneSettings(), {**self.scene, "with_robot": True}, "scene")
-
-    def grasp_settings(self):
-        """The :class:`GraspSettings` of the episode."""
-        from grasp_sim.control.grasp import GraspSettings
-
-        return _replace(GraspSettings(), self.grasp, "grasp")
-
-
-_POSE_KEYS = {
-    "workspace_half_extent": "workspace_half_extent",
-    "yaw_range_deg": "yaw_range_deg",
-    "object_xy": "object_xy",
-}
-_LIGHTING_KEYS = {
-    "randomize": "randomize_lighting",
-    "randomize_lighting": "randomize_lighting",
-    "shadows": "shadows",
-    "randomize_colors": "randomize_colors",
-}
-
-
-def _rename(table: Mapping[str, Any], names: Mapping[str, str], what: str) -> dict[str, Any]:
-    unknown = sorted(set(table) - set(names))
-    if unknown:
-        raise ConfigError(
-            f"unknown {what} setting(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}"
-        )
-    return {names[k]: v for k, v in table.items()}
-
-
-def _replace(base, overrides: Mapping[str, Any], what: str):
-    fields = {f.name: f for f in dataclasses.fields(base)}
-    unknown = sorted(set(overrides) - set(fields))
-    if unknown:
-        raise ConfigError(
-            f"unknown {what} setting(s) {', '.join(unknown)}; known: {', '.join(sorted(fields))}"
-        )
-    values = {}
-    for key, value in overrides.items():
-        default = getattr(base, key)
-        if dataclasses.is_dataclass(default) and isinstance(value, Mapping):
-            value = _replace(default, value, f"{what}.{key}")  # e.g. grasp.approach
-        elif isinstance(default, tuple):
-            value = tuple(value)
-        values[key] = value
-    return dataclasses.replace(base, **values)
 
 
 @dataclass(frozen=True)
@@ -217,129 +107,6 @@ class EpisodeRecord:
         return d
 
 
-def choose_grasp_pixel(good: np.ndarray, min_region_px: int = 1) -> tuple[int, int] | None:
-    """The upper-rightmost good pixel (max ``u - v``), ignoring small components.
-
-    Args:
-        good: Bool (H, W) map of good grasp points.
-        min_region_px: Drop 8-connected components with fewer pixels than this.
-
-    Returns:
-        (u, v) or None when no pixel is left.
-    """
-    import cv2
-
-    good = np.asarray(good, dtype=bool)
-    if min_region_px > 1 and good.any():
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(good.astype(np.uint8), 8)
-        keep = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= min_region_px)
-        keep = keep[keep != 0]
-        good = np.isin(labels, keep)
-    v, u = np.nonzero(good)
-    if v.size == 0:
-        return None
-    score = u.astype(np.int64) - v
-    best = np.flatnonzero(score == score.max())
-    i = best[np.argmin(v[best])]
-    return int(u[i]), int(v[i])
-
-
-TABLE_EDGE_INSET_M = 0.05  # [m] keep picks this far inside the table's edges
-
-
-def _polygon_mask(rig, corners_world: np.ndarray) -> np.ndarray:
-    """Bool (H, W): the convex hull of world points projected into the left image."""
-    import cv2
-
-    uv, depth = rig.project(corners_world, "left")
-    mask = np.zeros((rig.height, rig.width), np.uint8)
-    if np.all(depth > 0):
-        cv2.fillConvexPoly(mask, cv2.convexHull(np.round(uv).astype(np.int32)), 1)
-    return mask.astype(bool)
-
-
-def workspace_roi(rig, half_extent_xy, margin_m: float, height_m: float) -> np.ndarray:
-    """Bool (H, W) mask of the left image where a grasp point may lie.
-
-    The projection of the workspace box (the placement patch grown by ``margin_m``, from
-    the table top up to ``height_m``), intersected with the projection of the table top:
-    a pixel that does not look at the table looks past it, at the background.
-
-    Args:
-        rig: The stereo rig (``project`` from world to the left image).
-        half_extent_xy: Half size (x, y) of the object placement patch [m].
-        margin_m: Growth of the patch on every side [m].
-        height_m: Box height above the table top [m].
-    """
-    from grasp_sim.world import layout
-
-    c, z = layout.WORKSPACE_CENTER, layout.TABLE_TOP_Z
-    hx, hy = np.asarray(half_extent_xy, float) + margin_m
-    box = np.array(
-        [
-            [c[0] + sx * hx, c[1] + sy * hy, z + dz]
-            for sx in (-1, 1)
-            for sy in (-1, 1)
-            for dz in (0.0, height_m)
-        ]
-    )
-    tx, ty = layout.TABLE_CENTER_XY
-    # Inset so that the table's own edges (strong edge responses) stay outside.
-    ax, ay = np.asarray(layout.TABLE_HALF_SIZE, float) - TABLE_EDGE_INSET_M
-    table = np.array([[tx + sx * ax, ty + sy * ay, z] for sx in (-1, 1) for sy in (-1, 1)])
-    return _polygon_mask(rig, box) & _polygon_mask(rig, table)
-
-
-SNAP_SURFACE_TOL_M = 0.012  # [m] depth spread of "one surface": ~1.5 px of disparity at 0.7 m
-
-
-def _true_surface_point(rig, depth: np.ndarray, u: int, v: int, snap_px: int):
-    """The true point that a pick at (u, v) aims at, from the rendered depth.
-
-    The stereo triangulates the pick pixel's own ray; with ``snap_px`` > 0 it takes the
-    depth of the nearest surface within that radius (for a pick just off a silhouette).
-    The true point follows the same rule with the rendered depth: the pixel's ray at the
-    median depth of the window's pixels within ``SNAP_SURFACE_TOL_M`` of the nearest one.
-    So the recorded error measures the stereo's depth, not the snapping. Returns None
-    when no finite depth is there.
-    """
-    h, w = depth.shape
-    r = max(0, int(snap_px))
-    patch = depth[max(0, v - r) : min(h, v + r + 1), max(0, u - r) : min(w, u + r + 1)]
-    patch = patch[np.isfinite(patch) & (patch > 0)]
-    if patch.size == 0:
-        return None
-    z = (
-        float(np.median(patch[patch <= patch.min() + SNAP_SURFACE_TOL_M]))
-        if r
-        else float(depth[v, u])
-    )
-    if not np.isfinite(z) or z <= 0:
-        return None
-    return rig.backproject(np.array([[u, v]], float), np.array([z]), "left")[0]
-
-
-def check_source(features: str) -> str:
-    """Validates a grasp-point source name (feature set or baseline)."""
-    from grasp_sim.vision import FEATURE_SETS
-
-    if features not in FEATURE_SETS and features not in BASELINES:
-        raise UnknownNameError("feature set", features, [*FEATURE_SETS, *BASELINES])
-    return features
-
-
-_MODELS: dict[str, Any] = {}
-
-
-def _classifier(features: str):
-    """The shipped classifier of a feature set, loaded once per process."""
-    if features not in _MODELS:
-        from grasp_sim.vision import load_model
-
-        _MODELS[features] = load_model(features, expect=features)
-    return _MODELS[features]
-
-
 def episode_streams(seed: int) -> tuple[np.random.Generator, ...]:
     """Independent generators (scene, pick, grasp) derived from the seed alone.
 
@@ -365,7 +132,7 @@ def run_episode(
     object_name: str,
     features: str,
     seed: int,
-    settings: EpisodeSettings = EpisodeSettings(),
+    settings: EpisodeSettings = EpisodeSettings(),  # noqa: B008 (frozen, so shareable)
     *,
     artifacts: EpisodeArtifacts | None = None,
     video_every: int = 0,
