@@ -4,157 +4,30 @@ The executor needs only the compiled model and data of a scene that holds the WA
 prefixed as :class:`~grasp_sim.world.robot.RobotNames` says) and a free object body; it
 does not know the Scene class. The arm tracks minimum-jerk joint trajectories through its
 position servos (gravity is compensated by the bodies' ``gravcomp``).
+
+The settings and result types (:mod:`~grasp_sim.control.grasp_settings`) and the touch
+sensing (:mod:`~grasp_sim.control.touch`) have their own modules; their public names are
+re-exported here.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
+from grasp_sim.control.grasp_settings import DEFAULT_GRASP as DEFAULT_GRASP
+from grasp_sim.control.grasp_settings import FAILURES as FAILURES
+from grasp_sim.control.grasp_settings import GraspResult as GraspResult
+from grasp_sim.control.grasp_settings import GraspSettings as GraspSettings
 from grasp_sim.control.runner import ArmRunner, SimUnstable, hold, line, smooth
-from grasp_sim.planning.approach import DEFAULT_APPROACH, ApproachSettings
-from grasp_sim.planning.ik import DEFAULT_IK, IKSettings
+from grasp_sim.control.touch import lowest_z as lowest_z
+from grasp_sim.control.touch import top_tries
 from grasp_sim.planning.plan import GraspPlan, plan_grasp
 from grasp_sim.world import hand, layout
 from grasp_sim.world.robot import RobotHandles, RobotNames
-
-FAILURES = ("ik_unreachable", "missed", "dropped", "sim_unstable")
-
-
-@dataclass(frozen=True)
-class GraspSettings:
-    """Timing and thresholds of :func:`execute_grasp` (times are simulated seconds).
-
-    Attributes:
-        move_s: Home (or wherever the arm is) to the pre-grasp.
-        approach_s: Straight approach from the pre-grasp to the grasp pose.
-        approach_waypoints: IK points along the straight approach.
-        close_ramp_s: The close command ramps from the pre-shape to fully closed over this
-            time (about the real hand's closing time) in ``close_ramp_steps`` steps:
-            fingers that reach the object slowly do not kick a light one away.
-        close_ramp_steps: Steps of that ramp.
-        close_s: Then the fully closed command is held this long before the lift.
-        lift_m: Height the hand rises after closing [m] (at least 0.10 by the task).
-        lift_s: Duration of the lift.
-        hold_s: Hold at the top before judging.
-        success_height_m: The object's lowest point must end this far above the table [m].
-        control_every: Physics steps per control update (servo targets are set between).
-        max_linear_speed: A free or sliding body faster than this [m/s] counts as
-            ``sim_unstable`` (nothing in a table-top grasp moves at 10 m/s; an object
-            shot out of a deep contact does).
-        max_angular_speed: Likewise for any rotational speed [rad/s].
-        top_turns_deg: Hand turns about the vertical tried in turn for a grasp from above
-            (a flat object): 0 closes across x, 90 across y, 45 on the diagonal, so
-            one of them meets a box's faces within 22.5 deg whatever its yaw. A try is
-            given up when a finger comes down on the object during the approach, when
-            after closing the object is not between F1 and F2, or when it is no longer
-            between them after a test lift; the hand then opens and backs off, and the
-            fingers' touches say where the next try goes (see ``top_shift_m``).
-        test_lift_m: Rise of the test lift of a try from above [m].
-        top_shift_m: A try from above on which only F1/F2, or only the thumb, came down
-            on the object is made again with the hand shifted this far towards them
-            along the closing direction [m] (touch sensing: the object lies under them;
-            the point-to-middle guess is off by up to ~4 cm, as the point may be any
-            upper corner of a block).
-        top_side_shift_m: Likewise across the closing direction, towards the one of F1
-            and F2 that touched the object (came down on it, or alone held it) [m].
-            0.025 / 0.025 grasped the 85 mm eraser in 39/40 oracle poses on each of two
-            disjoint seed sets (0.03 / 0.015: 35/40).
-        top_max_shifts: Shifted tries per hand turn at most.
-        top_max_tries: Careful tries from above at most; if none held the object, one
-            last try at the first guess closes without stopping and goes on to the lift
-            (0: only that one).
-        joint_noise_rad: Standard deviation of Gaussian noise on the commanded joint
-            targets [rad], drawn from the caller's rng (0 = exact).
-        ik: IK solver settings.
-        approach: Grasp pose offsets.
-    """
-
-    move_s: float = 1.0
-    approach_s: float = 0.5
-    approach_waypoints: int = 4
-    close_ramp_s: float = 0.8
-    close_ramp_steps: int = 8
-    close_s: float = 0.2
-    lift_m: float = 0.12
-    lift_s: float = 0.6
-    hold_s: float = 2.0
-    success_height_m: float = 0.05
-    control_every: int = 5
-    max_linear_speed: float = 10.0
-    max_angular_speed: float = 200.0
-    top_turns_deg: tuple[float, ...] = (0.0, 90.0, 45.0)
-    test_lift_m: float = 0.03
-    top_shift_m: float = 0.025
-    top_side_shift_m: float = 0.025
-    top_max_shifts: int = 3
-    top_max_tries: int = 8
-    joint_noise_rad: float = 0.0
-    ik: IKSettings = DEFAULT_IK
-    approach: ApproachSettings = DEFAULT_APPROACH
-
-
-DEFAULT_GRASP = GraspSettings()
-
-
-@dataclass(frozen=True)
-class GraspResult:
-    """Outcome of :func:`execute_grasp`.
-
-    Attributes:
-        success: The object's lowest point ends at least ``success_height_m`` above the
-            table top and the object touches the hand.
-        failure: None on success, else one of :data:`FAILURES` (see execute_grasp).
-        lift_m: Rise of the object's lowest point from the start to the end [m].
-        touching: Object and hand in contact at the end.
-        ik_pos_err_m: Largest tool position error of the IK solutions used [m] (of the
-            failing one for ``ik_unreachable``).
-        sim_s: Wall time spent, IK and simulation together [s].
-        ik_s: Wall time of the IK part of ``sim_s`` [s].
-        sim_time_s: Simulated time [s].
-        frames: Number of times the frame callback was called.
-        attempts: Approaches made (more than 1 only for retried grasps from above).
-        q_grasp: (7,) joint angles of the grasp pose (empty if IK failed).
-    """
-
-    success: bool
-    failure: str | None
-    lift_m: float
-    touching: bool
-    ik_pos_err_m: float
-    sim_s: float
-    ik_s: float = 0.0
-    sim_time_s: float = 0.0
-    frames: int = 0
-    attempts: int = 1
-    q_grasp: np.ndarray = field(default_factory=lambda: np.zeros(0))
-
-
-def lowest_z(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> float:
-    """World height of the lowest point of a body's collision geoms [m].
-
-    Mesh geoms use their vertices, primitives the corners of their bounding box (exact
-    for upright boxes and cylinders, slightly low for tilted ones).
-    """
-    z = np.inf
-    for g in np.flatnonzero(model.geom_bodyid == body):
-        if model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0:
-            continue
-        R = data.geom_xmat[g].reshape(3, 3)
-        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
-            m = model.geom_dataid[g]
-            a, n = model.mesh_vertadr[m], model.mesh_vertnum[m]
-            pts = model.mesh_vert[a : a + n]
-        else:
-            c, h = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
-            signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-            pts = c + signs * h
-        z = min(z, float(np.min(pts @ R[2] + data.geom_xpos[g, 2])))
-    return z
 
 
 def _resolve_body(model: mujoco.MjModel, body: int | str) -> int:
@@ -332,43 +205,13 @@ def execute_grasp(
         runner.run(settings.approach_s, line(here, p.pregrasp), 0.0, p.spread)
         return None, landed, closed
 
-    def top_tries():
-        """(turn, shift) of the tries from above, one by one, as the last try's touches say.
-
-        Each hand turn is tried first at the guess of the object's middle. When only
-        F1/F2 or only the thumb came down on the object, it lies further that way: the
-        same turn is tried again shifted ``top_shift_m`` towards it (never back: fingers
-        on both sides mean the object is too long across this turn). When the hand
-        closed with only one of F1 and F2 on the object, it lies to that finger's side:
-        the turn is tried again shifted ``top_side_shift_m`` that way. At most
-        ``top_max_shifts`` shifted tries per turn; a close that held only on the table
-        goes on to the next turn.
-        """
-        for turn in settings.top_turns_deg:
-            shift, side = np.zeros(2), 0
-            for _ in range(settings.top_max_shifts + 1):
-                landed, closed = yield (turn, shift.copy())
-                if landed:
-                    f1f2, f3 = bool(landed & {"f1", "f2"}), "f3" in landed
-                    new_side = 1 if f1f2 and not f3 else -1 if f3 and not f1f2 else 0
-                    if new_side == 0 or new_side == -side:
-                        break
-                    side = new_side
-                    shift[0] += side * settings.top_shift_m
-                    if len(landed) == 1 and not f3:  # one of F1/F2: that side too
-                        shift[1] += (1 if "f1" in landed else -1) * settings.top_side_shift_m
-                elif len(closed & {"f1", "f2"}) == 1:
-                    shift[1] += (1 if "f1" in closed else -1) * settings.top_side_shift_m
-                else:
-                    break
-
     try:
         q_from = data.qpos[h.qpos].copy()
         if not plan.from_above:
             lift_from, *_ = attempt(plan, q_from, final=True)
         else:
             first, lift_from = plan, None
-            gen = top_tries()
+            gen = top_tries(settings)
             nxt = next(gen)
             while nxt is not None and attempts <= settings.top_max_tries:
                 turn, shift = nxt

@@ -1,0 +1,126 @@
+"""What one grasp takes and gives: :class:`GraspSettings`, :class:`GraspResult`, failure codes.
+
+Package-private; the public names are re-exported by :mod:`grasp_sim.control.grasp`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grasp_sim.planning.approach import DEFAULT_APPROACH, ApproachSettings
+from grasp_sim.planning.ik import DEFAULT_IK, IKSettings
+
+FAILURES = ("ik_unreachable", "missed", "dropped", "sim_unstable")
+
+
+@dataclass(frozen=True)
+class GraspSettings:
+    """Timing and thresholds of :func:`~grasp_sim.control.grasp.execute_grasp`.
+
+    Times are simulated seconds.
+
+    Attributes:
+        move_s: Home (or wherever the arm is) to the pre-grasp.
+        approach_s: Straight approach from the pre-grasp to the grasp pose.
+        approach_waypoints: IK points along the straight approach.
+        close_ramp_s: The close command ramps from the pre-shape to fully closed over this
+            time (about the real hand's closing time) in ``close_ramp_steps`` steps:
+            fingers that reach the object slowly do not kick a light one away.
+        close_ramp_steps: Steps of that ramp.
+        close_s: Then the fully closed command is held this long before the lift.
+        lift_m: Height the hand rises after closing [m] (at least 0.10 by the task).
+        lift_s: Duration of the lift.
+        hold_s: Hold at the top before judging.
+        success_height_m: The object's lowest point must end this far above the table [m].
+        control_every: Physics steps per control update (servo targets are set between).
+        max_linear_speed: A free or sliding body faster than this [m/s] counts as
+            ``sim_unstable`` (nothing in a table-top grasp moves at 10 m/s; an object
+            shot out of a deep contact does).
+        max_angular_speed: Likewise for any rotational speed [rad/s].
+        top_turns_deg: Hand turns about the vertical tried in turn for a grasp from above
+            (a flat object): 0 closes across x, 90 across y, 45 on the diagonal, so
+            one of them meets a box's faces within 22.5 deg whatever its yaw. A try is
+            given up when a finger comes down on the object during the approach, when
+            after closing the object is not between F1 and F2, or when it is no longer
+            between them after a test lift; the hand then opens and backs off, and the
+            fingers' touches say where the next try goes (see ``top_shift_m``).
+        test_lift_m: Rise of the test lift of a try from above [m].
+        top_shift_m: A try from above on which only F1/F2, or only the thumb, came down
+            on the object is made again with the hand shifted this far towards them
+            along the closing direction [m] (touch sensing: the object lies under them;
+            the point-to-middle guess is off by up to ~4 cm, as the point may be any
+            upper corner of a block).
+        top_side_shift_m: Likewise across the closing direction, towards the one of F1
+            and F2 that touched the object (came down on it, or alone held it) [m].
+            0.025 / 0.025 grasped the 85 mm eraser in 39/40 oracle poses on each of two
+            disjoint seed sets (0.03 / 0.015: 35/40).
+        top_max_shifts: Shifted tries per hand turn at most.
+        top_max_tries: Careful tries from above at most; if none held the object, one
+            last try at the first guess closes without stopping and goes on to the lift
+            (0: only that one).
+        joint_noise_rad: Standard deviation of Gaussian noise on the commanded joint
+            targets [rad], drawn from the caller's rng (0 = exact).
+        ik: IK solver settings.
+        approach: Grasp pose offsets.
+    """
+
+    move_s: float = 1.0
+    approach_s: float = 0.5
+    approach_waypoints: int = 4
+    close_ramp_s: float = 0.8
+    close_ramp_steps: int = 8
+    close_s: float = 0.2
+    lift_m: float = 0.12
+    lift_s: float = 0.6
+    hold_s: float = 2.0
+    success_height_m: float = 0.05
+    control_every: int = 5
+    max_linear_speed: float = 10.0
+    max_angular_speed: float = 200.0
+    top_turns_deg: tuple[float, ...] = (0.0, 90.0, 45.0)
+    test_lift_m: float = 0.03
+    top_shift_m: float = 0.025
+    top_side_shift_m: float = 0.025
+    top_max_shifts: int = 3
+    top_max_tries: int = 8
+    joint_noise_rad: float = 0.0
+    ik: IKSettings = DEFAULT_IK
+    approach: ApproachSettings = DEFAULT_APPROACH
+
+
+DEFAULT_GRASP = GraspSettings()
+
+
+@dataclass(frozen=True)
+class GraspResult:
+    """Outcome of :func:`~grasp_sim.control.grasp.execute_grasp`.
+
+    Attributes:
+        success: The object's lowest point ends at least ``success_height_m`` above the
+            table top and the object touches the hand.
+        failure: None on success, else one of :data:`FAILURES` (see execute_grasp).
+        lift_m: Rise of the object's lowest point from the start to the end [m].
+        touching: Object and hand in contact at the end.
+        ik_pos_err_m: Largest tool position error of the IK solutions used [m] (of the
+            failing one for ``ik_unreachable``).
+        sim_s: Wall time spent, IK and simulation together [s].
+        ik_s: Wall time of the IK part of ``sim_s`` [s].
+        sim_time_s: Simulated time [s].
+        frames: Number of times the frame callback was called.
+        attempts: Approaches made (more than 1 only for retried grasps from above).
+        q_grasp: (7,) joint angles of the grasp pose (empty if IK failed).
+    """
+
+    success: bool
+    failure: str | None
+    lift_m: float
+    touching: bool
+    ik_pos_err_m: float
+    sim_s: float
+    ik_s: float = 0.0
+    sim_time_s: float = 0.0
+    frames: int = 0
+    attempts: int = 1
+    q_grasp: np.ndarray = field(default_factory=lambda: np.zeros(0))
