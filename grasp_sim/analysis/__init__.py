@@ -5,9 +5,12 @@
 - ``pca``: eigen-spectrum, eigenvectors for 99% energy, per-filter and window loadings.
 - ``lda``: LDA against logistic regression, confusion matrices on held-out features.
 - ``timing``: seconds to classify a 640x480 image against the feature count.
-- ``figures``: the PNG figures and Markdown/CSV tables.
+- ``figures``: the PNG figures and Markdown/CSV tables, re-exported from ``figure_style``
+  (Agg backend, DPI, colours), ``result_table`` (``Table``), ``pca_figures`` (Figures 1
+  and 2) and ``classifier_figures`` (LDA confusions, accuracy bars, Figure 4).
 - ``paper``: the paper's published numbers.
-- ``report``: REPORT.md, its sentences generated from the numbers.
+- ``report``: REPORT.md, its sentences generated from the numbers, with ``agreement``
+  (thresholds, the agreement table) and ``report_text`` (the paragraphs).
 - ``reproduce``: the whole reproduction behind ``grasp-sim reproduce``, in stages:
   ``settings`` (what to run), ``analyses`` (train and evaluate), ``tables``, ``plots``
   (figure files) and ``headline`` (the numbers results.json and REPORT.md quote).

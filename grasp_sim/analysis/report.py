@@ -1,29 +1,55 @@
 """REPORT.md of a reproduction, written from the measured numbers.
 
 Nothing here is a hard-coded conclusion: every sentence that judges is built from the
-numbers with the thresholds below, and the report states them.
+numbers with the thresholds of ``agreement``, and the report states them. ``agreement``
+also builds the agreement table and ``report_text`` the paragraphs; their public names
+are re-exported here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
+from grasp_sim.analysis.agreement import (
+    AGREE_ACCURACY,
+    AGREE_EIG_FACTOR,
+    AGREE_FP_RATE,
+    HYP_AUC_DROP,
+    HYP_PRECISION_DROP,
+    LINEAR_R2,
+    PAPER_FP_RATE,
+    PERIODIC_R2,
+    RING_LESS,
+    SATURATED_H,
+    TIE,
+    agreement_rows,
+)
+from grasp_sim.analysis.report_text import (
+    _accuracy_text,
+    _diagnostic_text,
+    _hypotheses_text,
+    _lda_text,
+    _pca_text,
+    _setup,
+    _timing_text,
+)
 
-from grasp_sim.analysis import paper
-
-# Thresholds that turn numbers into words (REPORT.md states them too).
-AGREE_ACCURACY = 0.03  # |grasp_sim - paper| of an "All" accuracy, in probability
-AGREE_FP_RATE = 0.05  # |grasp_sim - paper| of LDA's false-positive rate
-AGREE_EIG_FACTOR = 2.0  # eigenvector counts agree within this factor of the paper's 9
-PERIODIC_R2 = 0.5  # filter identity explains at least this much of |e1|: a period-20 pattern
-RING_LESS = 0.9  # window ring per-pixel loading below this share of the centre's: "less"
-HYP_AUC_DROP = 0.02  # a hypothesis "holds" if its object AUC is at most this below full's
-HYP_PRECISION_DROP = 0.05  # ... and its top-15 precision at most this below full's
-SATURATED_H = 0.99  # mean top-15 H above this: the paper's measure compares saturated maps
-LINEAR_R2 = 0.9  # time "falls linearly" with the feature count at or above this R²
-TIE = 0.005  # accuracies this close are a tie when ranking the hypotheses
-PAPER_FP_RATE = float(paper.LDA_CONFUSION[0, 1] / paper.LDA_CONFUSION[0].sum())
+__all__ = [
+    "AGREE_ACCURACY",
+    "AGREE_EIG_FACTOR",
+    "AGREE_FP_RATE",
+    "ARTEFACT_NOTES",
+    "HYP_AUC_DROP",
+    "HYP_PRECISION_DROP",
+    "LINEAR_R2",
+    "PAPER_FP_RATE",
+    "PERIODIC_R2",
+    "RING_LESS",
+    "SATURATED_H",
+    "TIE",
+    "agreement_rows",
+    "report_markdown",
+]
 
 ARTEFACT_NOTES = {
     "fig1_spectrum.png": "Figure 1: first 100 eigenvalues / λmax (log) and cumulative energy",
@@ -49,244 +75,6 @@ ARTEFACT_NOTES = {
     "results.json": "headline numbers and run context",
     "REPORT.md": "this report",
 }
-
-
-def _pct(x: float | None) -> str:
-    return "–" if x is None or not np.isfinite(x) else f"{100 * x:.2f}%"
-
-
-def _num(x: float | None, digits: int = 2) -> str:
-    return "–" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
-
-
-def _verdict(ok: bool, partly: bool = False) -> str:
-    return "agrees" if ok else ("partly" if partly else "differs")
-
-
-def _rank(values: dict[str, float]) -> str:
-    """Hypotheses best first, "≈" between values within ``TIE`` of each other."""
-    order = sorted(values, key=lambda h: -values[h])
-    text = _label(order[0])
-    for prev, h in zip(order, order[1:], strict=False):
-        text += (" ≈ " if values[prev] - values[h] <= TIE else " > ") + _label(h)
-    return text
-
-
-def _order_agrees(ours: dict[str, float], theirs: dict[str, float]) -> bool:
-    """No pair the paper orders by more than TIE is ordered the other way by more than TIE."""
-    keys = list(ours)
-    return not any(
-        theirs[a] - theirs[b] > TIE and ours[b] - ours[a] > TIE for a in keys for b in keys
-    )
-
-
-def _label(hyp: str) -> str:
-    return paper.HYPOTHESIS_LABELS.get(hyp, hyp)
-
-
-def agreement_rows(n: dict) -> list[tuple[str, str, str, str]]:
-    """(item, paper, grasp_sim, verdict) for every number the paper gives."""
-    pca, lda, tim = n["pca"], n["lda"], n["timing"]
-    k = pca["eigenvectors_99"]
-    lo, hi = (
-        paper.PCA_EIGENVECTORS_99 / AGREE_EIG_FACTOR,
-        paper.PCA_EIGENVECTORS_99 * AGREE_EIG_FACTOR,
-    )
-    rows = [
-        ("eigenvectors for 99% energy", "9", str(k), _verdict(lo <= k <= hi)),
-        ("period-20 pattern in the first eigenvector", "yes",
-         f"R² of abs(e1) on filter = {_num(pca['first_filter_r2'])}",
-         _verdict(pca["first_filter_r2"] >= PERIODIC_R2)),
-        ("filters dominating the top eigenvectors", "the six edge filters",
-         f"{pca['edge_in_top6']} edge among the heaviest six: {', '.join(pca['top6'])}",
-         _verdict(pca["edge_in_top6"] == 6, pca["edge_in_top6"] >= 3)),
-        ("same, without the brightness filter (" + ", ".join(n["pca_texture"]["without"]) + ")",
-         "the six edge filters",
-         f"{n['pca_texture']['edge_in_top6']} edge among the heaviest six: "
-         f"{', '.join(n['pca_texture']['top6'])}",
-         _verdict(n["pca_texture"]["edge_in_top6"] == 6, n["pca_texture"]["edge_in_top6"] >= 3)),
-        ("window ring vs 3×3 centre weight (ground of Hyp 2)", "ring less",
-         f"ring/centre per pixel = {_num(pca['ring_to_centre'])}",
-         _verdict(pca["ring_to_centre"] < RING_LESS)),
-        ("LDA false positives among bad points", _pct(PAPER_FP_RATE), _pct(lda["lda_fp_rate"]),
-         _verdict(abs(lda["lda_fp_rate"] - PAPER_FP_RATE) <= AGREE_FP_RATE)),
-    ]  # fmt: skip
-    for name, ours, theirs in (
-        ("Table I", n["table1_all"], paper.TABLE_I["All"]),
-        ("Table II", n["table2_all"], paper.TABLE_II["All"]),
-    ):
-        for hyp in paper.HYPOTHESES:
-            close = abs(ours[hyp] - theirs[hyp]) <= AGREE_ACCURACY
-            rows.append((f"{name} All, {_label(hyp)}", _pct(theirs[hyp]), _pct(ours[hyp]),
-                         _verdict(close)))  # fmt: skip
-        mine = {h: ours[h] for h in paper.HYPOTHESES}
-        same = _order_agrees(mine, {h: theirs[h] for h in paper.HYPOTHESES})
-        rows.append((f"{name} ranking", _rank(theirs), _rank(mine), _verdict(same)))
-    dense = tim["fits"].get("dense", {})
-    ratio, mat_ratio = tim["full_over_hyp12_dense"], tim["full_over_hyp12_materialized"]
-    rows.append(("time falls linearly with the features", "yes",
-                 f"R² dense {_num(dense.get('r2'))}, materialized "
-                 f"{_num(tim['fits'].get('materialized', {}).get('r2'))}",
-                 _verdict(dense.get("r2", 0.0) >= LINEAR_R2)))  # fmt: skip
-    best = max((r for r in (ratio, mat_ratio) if r is not None), default=0.0)
-    rows.append(("time of full (500) over hyp12 (54)", "> 8 (8 s vs < 1 s)",
-                 f"{_num(ratio, 1)}× dense, {_num(mat_ratio, 1)}× materialized",
-                 _verdict(best >= 8, best >= 3)))  # fmt: skip
-    return rows
-
-
-def _setup(c: dict) -> str:
-    syn, nov = c["synthetic"], c["novel"]
-    w, h = syn.get("image_size") or (640, 480)
-    return (
-        f"Generated by `grasp-sim reproduce` in {c['seconds'].get('total_s', 0):.0f} s "
-        f"({c['machine']}). Synthetic split: {syn['size']} rendered images of "
-        f"{len(syn.get('counts') or {})} classes ({w}×{h}, seed {syn['seed']}); "
-        f"{c['train_images']} of them ({c['train_images'] / max(syn['size'], 1):.0%}) trained "
-        f"on ({c['train_pixels']:,} labelled pixels, class-balanced) and "
-        f"{c['heldout_images']} held out and scored. Novel split: {nov['size']} rendered "
-        f"images of {len(nov.get('counts') or {})} novel objects, none trained on. The paper "
-        "used 13,247 synthetic images and 180 real photographs."
-    )
-
-
-def _pca_text(n: dict) -> str:
-    p, s, t = n["pca"], n["pca_standardized"], n["pca_texture"]
-    groups = ", ".join(f"{k} {v:.1%}" for k, v in p["group_loading"].items())
-    ring = p["ring_to_centre"]
-    return (
-        f"On raw features (the paper's choice) the first eigenvector holds "
-        f"{p['first_energy']:.1%} of the energy and {p['eigenvectors_99']} eigenvectors hold "
-        f"99% (paper: 9); on standardised features it takes {s['eigenvectors_99']}"
-        + (", so the low count on raw features mostly says that a few features have a much "
-           "larger scale than the rest." if s["eigenvectors_99"] > 3 * p["eigenvectors_99"]
-           else ", so the low count is not an artefact of the features' scales.")
-        + f" Over the top {p['n_eigenvectors_summarised']} raw eigenvectors the filter "
-        f"groups carry {groups} (a uniform share would give the six edge filters 30%); the "
-        f"filters holding 90% of the loading are {', '.join(p['dominant'])}. On standardised "
-        f"features the heaviest six are {', '.join(s['top6'])} ({s['edge_in_top6']} edge). "
-        f"Leaving out {', '.join(t['without'])} (whose kernel does not sum to zero: its "
-        "energy is the squared local brightness, not texture), "
-        f"{t['eigenvectors_99']} eigenvectors hold 99%, the edge filters carry "
-        f"{t['group_loading'].get('edge', 0.0):.0%} of the loading and the heaviest six are "
-        f"{', '.join(t['top6'])} ({t['edge_in_top6']} edge). "
-        f"The first eigenvector's |components| follow filter identity with R² = "
-        f"{_num(p['first_filter_r2'])} (1 = a perfect period-20 pattern). Per window pixel "
-        f"the outer ring carries {_num(ring)}× the loading of the 3×3 centre"
-        + (" — less, as the paper reads Figure 2 (the ground of Hyp 2)." if ring < RING_LESS
-           else " — about as much, so the eigenvectors give no ground for Hyp 2 here.")
-    )  # fmt: skip
-
-
-def _lda_text(n: dict) -> str:
-    lda = n["lda"]
-    gap = lda["logistic_accuracy"] - lda["lda_accuracy"]
-    return (
-        f"LDA calls {_pct(lda['lda_fp_rate'])} of the bad points good (paper: "
-        f"{_pct(PAPER_FP_RATE)}) and is right on {_pct(lda['lda_accuracy'])} of the held-out "
-        f"features; the trained logistic regression, on the same features: "
-        f"{_pct(lda['logistic_fp_rate'])} false positives, {_pct(lda['logistic_accuracy'])} "
-        "right. "
-        + (f"Logistic regression is {100 * gap:.1f} points more accurate than LDA."
-           if gap > 0.02 else
-           "The two linear rules are about equally accurate: LDA's errors are those of a "
-           "linear rule on these features, which is what the paper concludes.")
-    )  # fmt: skip
-
-
-def _accuracy_text(n: dict) -> str:
-    t1, t2 = n["table1_all"], n["table2_all"]
-    top_h = n["ground_truth"]["synthetic"]["top_h"]
-    saturated = all(top_h[h] > SATURATED_H for h in paper.HYPOTHESES)
-    return (
-        f"For scale, `saxena` (459 features, colour and scales) against `full` scores "
-        f"{_pct(t1['saxena'])} on synthetic and {_pct(t2['saxena'])} on novel images with the "
-        "same measure. The mean probability of a hypothesis' top-15 pixels is "
-        + ", ".join(f"{_label(h)} {top_h[h]:.4f}" for h in paper.HYPOTHESES)
-        + " (synthetic)"
-        + (f": above {SATURATED_H}, so the measure mostly asks whether `full` is also near 1 "
-           "somewhere within two pixels, a lenient test." if saturated else ".")
-    )  # fmt: skip
-
-
-def _hypotheses_text(n: dict) -> list[str]:
-    gt, t1, t2 = n["ground_truth"], n["table1_all"], n["table2_all"]
-    p1, p2 = paper.TABLE_I["All"], paper.TABLE_II["All"]
-    lines = []
-    for hyp, claim in (("hyp1", "the six edge filters suffice"),
-                       ("hyp2", "a 3×3 window suffices"),
-                       ("hyp12", "both together, 54 features")):  # fmt: skip
-        holds, parts = [], []
-        for split in ("synthetic", "novel"):
-            auc, prec = gt[split]["auc_object"], gt[split]["precision"]
-            d_auc, d_p = auc[hyp] - auc["full"], prec[hyp] - prec["full"]
-            holds.append(d_auc >= -HYP_AUC_DROP and d_p >= -HYP_PRECISION_DROP)
-            parts.append(
-                f"{split}: object AUC {auc[hyp]:.3f} vs {auc['full']:.3f} ({d_auc:+.3f}), "
-                f"top-15 precision {_pct(prec[hyp])} vs {_pct(prec['full'])}"
-            )
-        word = ("holds on both splits" if all(holds) else
-                "holds on the " + ("synthetic" if holds[0] else "novel") + " split only"
-                if any(holds) else "does not hold on either split")  # fmt: skip
-        lines.append(
-            f"- **{_label(hyp)}** ({claim}): against the ground truth it {word} "
-            f"({'; '.join(parts)}). The paper's measure gives {_pct(t1[hyp])} synthetic / "
-            f"{_pct(t2[hyp])} novel (paper: {_pct(p1[hyp])} / {_pct(p2[hyp])})."
-        )
-    lines += [
-        "",
-        f"A hypothesis 'holds' on a split when its object AUC is at most {HYP_AUC_DROP} and "
-        f"its top-15 precision at most {HYP_PRECISION_DROP:.0%} below `full`'s there. The "
-        "paper's own measure only asks whether a reduced set agrees with `full`; the ground "
-        "truth asks whether either finds the grasp region.",
-    ]
-    return lines
-
-
-def _diagnostic_text(n: dict) -> str:
-    gt = n["ground_truth"]
-    worst = max(
-        ((split, name, v) for split in ("synthetic", "novel")
-         for name, v in gt[split]["at_border"].items()),
-        key=lambda t: t[2],
-    )  # fmt: skip
-    full_on = gt["novel"]["on_object"]["full"]
-    return (
-        f"On the novel split {full_on:.0%} of `full`'s top-15 pixels lie on the object at all. "
-        f"Up to {worst[2]:.0%} of a set's top pixels ({worst[1]}, {worst[0]}) lie within 2 px "
-        "of the image edge, where the table's border and the background make the strongest "
-        "edges of the image: the filters answer to edges, not to objects."
-    )
-
-
-def _timing_text(n: dict) -> str:
-    tim = n["timing"]
-    sec, fits, whole = tim["seconds"], tim["fits"], tim["whole_image_s"]
-    check = ""
-    if "full" in whole:
-        errors = {k: sec[f"{k}/materialized"] / v - 1.0 for k, v in whole.items() if v}
-        close = [k for k, e in errors.items() if abs(e) <= 0.25]
-        check = (
-            f" Timed directly on the whole image, the materialized path takes "
-            f"{_num(whole['full'])} s for full and {_num(whole.get('hyp12'))} s for hyp12; the "
-            f"extrapolation is within 25% of the direct time for {len(close)} of "
-            f"{len(errors)} sets"
-            + (f" (off: {', '.join(f'{k} {e:+.0%}' for k, e in errors.items() if k not in close)})"
-               if len(close) < len(errors) else "")
-            + "."
-        )  # fmt: skip
-    return (
-        f"Dense path (each filter's energy correlated with its window of weights): full "
-        f"{_num(sec.get('full/dense'), 3)} s, hyp12 {_num(sec.get('hyp12/dense'), 3)} s per "
-        f"640×480 image ({_num(tim['full_over_hyp12_dense'], 1)}×; linear-fit R² "
-        f"{_num(fits.get('dense', {}).get('r2'))}). Materialized path (every pixel's feature "
-        f"vector times theta, extrapolated from row bands): full "
-        f"{_num(sec.get('full/materialized'))} s, hyp12 {_num(sec.get('hyp12/materialized'))} s "
-        f"({_num(tim['full_over_hyp12_materialized'], 1)}×; R² "
-        f"{_num(fits.get('materialized', {}).get('r2'))}).{check} The paper's C++ took about "
-        "8 s and under 1 s. These timings come from a shared two-core machine with other work "
-        "running: read them as noisy."
-    )
 
 
 def report_markdown(numbers: dict, context: dict, tables: dict, artefacts: Sequence[str]) -> str:
