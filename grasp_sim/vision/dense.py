@@ -8,7 +8,7 @@ computed at low resolution and read at (v >> l, u >> l).
 Speed (numbers: ``grasp-sim bench classify``):
 
 * the filter responses are OpenCV 1-D and 2-D passes, as few as possible (``passes``);
-* with squared energy a mirror pair needs only S^2 + A^2 and S A (``workspace``);
+* with squared energy a mirror pair needs only S^2 + A^2 and S A (``passes``);
 * energies and window correlations are one compiled step a filter or pair (``_window``):
   the energies never become maps, and a separable response that no other filter shares
   gets its second 1-D pass inside the step, so it never becomes a map either;

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from grasp_sim.vision.features import FeatureSet
-from grasp_sim.vision.filters import Filter
+from grasp_sim.vision.filters import Energy, Filter
 
 # A factorisation is used only where it reproduces the kernel to float32 rounding.
 EXACT_RTOL = 1e-6
@@ -155,3 +155,46 @@ def kernel_1d(vector: np.ndarray, axis: str) -> np.ndarray:
     """A 1-D kernel for cv2.filter2D along ``axis`` ("row": 1 x n, "col": n x 1), float32."""
     shape = (1, -1) if axis == "row" else (-1, 1)
     return np.ascontiguousarray(np.asarray(vector, dtype=np.float32).reshape(shape))
+
+
+def lone_term(responses: tuple[Response, ...]) -> Term | None:
+    """The term of a single-filter step whose response is exactly one term, or None."""
+    resp = responses[0]
+    if isinstance(resp, tuple) and len(resp) == 1 and resp[0][0] == 1:
+        return resp[0][1]
+    return None
+
+
+# Where a step's window weights come from: (a, b, sign) is filter a's weights T_a (b < 0),
+# T_a + T_b (sign 1) or 2 (T_a - T_b) (sign -1); a squared pair's S^2 + A^2 and S A take
+# the last two, as Ta (S + A)^2 + Tb (S - A)^2 = (Ta + Tb)(S^2 + A^2) + 2 (Ta - Tb) SA.
+KernelSources = tuple[tuple[int, int, float], ...]
+
+
+def kernel_sources(steps, energy: Energy) -> list[KernelSources]:
+    """The window-weight sources of each step's one or two energies."""
+    sources = []
+    for indices, _ in steps:
+        if len(indices) == 1:
+            sources.append(((indices[0], -1, 0.0),))
+        elif energy is Energy.SQUARED:
+            sources.append(((*indices, 1.0), (*indices, -1.0)))
+        else:
+            sources.append(((indices[0], -1, 0.0), (indices[1], -1, 0.0)))
+    return sources
+
+
+def fill_step_kernels(
+    sources: list[KernelSources], kernels: np.ndarray, out: np.ndarray
+) -> np.ndarray:
+    """Fills ``out`` (steps, 2, w, w) from the filters' window weights ``kernels`` (F, w, w)."""
+    for step, step_sources in zip(out, sources, strict=True):
+        for dst, (a, b, sign) in zip(step, step_sources, strict=False):  # singles: 1 of 2
+            if b < 0:
+                np.copyto(dst, kernels[a])
+            elif sign > 0:
+                np.add(kernels[a], kernels[b], out=dst)
+            else:
+                np.subtract(kernels[a], kernels[b], out=dst)
+                dst *= 2.0
+    return out

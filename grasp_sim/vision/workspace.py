@@ -13,7 +13,16 @@ import numpy as np
 
 from grasp_sim.vision.features import FeatureSet
 from grasp_sim.vision.filters import Energy
-from grasp_sim.vision.passes import Response, Term, energy_steps, first_passes, kernel_1d
+from grasp_sim.vision.passes import (
+    Response,
+    Term,
+    energy_steps,
+    fill_step_kernels,
+    first_passes,
+    kernel_1d,
+    kernel_sources,
+    lone_term,
+)
 
 # Pixels per strip (the strips are of equal height): its few float32 buffers then fit in a
 # core's L2 cache (measured on 640x480: 5 strips of 96 rows beat whole-image passes by
@@ -43,10 +52,8 @@ class _Pool:
 class Workspace:
     """Buffers and the call list of ``window_logits`` for one feature set, image size and
     energy, reused across calls: reused buffers spare page faults, and the planned calls keep
-    Python work out of the strip loop.
-
-    With squared energy a mirror pair (responses S + A and S - A, weights Ta and Tb) needs no
-    sum and difference maps: Ta (S + A)^2 + Tb (S - A)^2 = (Ta + Tb)(S^2 + A^2) + 2 (Ta - Tb) SA.
+    Python work out of the strip loop. A squared mirror pair needs no sum and difference maps
+    (``passes.kernel_sources``).
     """
 
     def __init__(self, fs: FeatureSet, height: int, width: int, energy: Energy):
@@ -62,17 +69,8 @@ class Workspace:
         }
         self.steps = energy_steps(fs)
         self.first = first_passes(self.steps)
-        # Window kernels of every step (two for a pair), refilled from theta on each call:
-        # (a, b, sign) is T_a, T_a + T_b (sign 1) or 2 (T_a - T_b) (sign -1).
         w = fs.window
-        self.kernel_sources: list[tuple[tuple[int, int, float], ...]] = []
-        for indices, _ in self.steps:
-            if len(indices) == 1:
-                self.kernel_sources.append(((indices[0], -1, 0.0),))
-            elif energy is Energy.SQUARED:
-                self.kernel_sources.append(((*indices, 1.0), (*indices, -1.0)))
-            else:
-                self.kernel_sources.append(((indices[0], -1, 0.0), (indices[1], -1, 0.0)))
+        self.kernel_sources = kernel_sources(self.steps, energy)  # refilled on each call
         self.step_kernels = np.zeros((len(self.steps), 2, w, w), dtype=np.float32)
         self.ring = np.empty((2, w, width + 2 * r), dtype=np.float32)
         self.columns = np.empty((w, width + 2 * r), dtype=np.float32)
@@ -195,7 +193,7 @@ class Workspace:
         )
         for i, (indices, resps) in enumerate(self.steps):
             channel = fs.bank[indices[0]].channel
-            term = _own_term(resps) if len(indices) == 1 else None
+            term = lone_term(resps) if len(indices) == 1 else None
             if term is not None and uses[term] == 1 and term not in values:
                 # One separable response used nowhere else: the step does its second pass.
                 axis, _, scale, _ = self.first[term]
@@ -244,15 +242,8 @@ class Workspace:
         """Fills the extended [0, 1] planes from the 8-bit channels (H, W, C)."""
         pad = self.fs.pad
         for index, plane in enumerate(self.planes.values()):
-            cv2.copyMakeBorder(
-                np.ascontiguousarray(channels[..., index]),
-                pad,
-                pad,
-                pad,
-                pad,
-                cv2.BORDER_REFLECT_101,
-                dst=self.ext8,
-            )
+            channel = np.ascontiguousarray(channels[..., index])
+            cv2.copyMakeBorder(channel, pad, pad, pad, pad, cv2.BORDER_REFLECT_101, dst=self.ext8)
             # As image.to_unit (same float32 values), in half its time.
             cv2.multiply(self.ext8, 1.0, dst=plane, scale=1.0 / 255.0, dtype=cv2.CV_32F)
 
@@ -268,15 +259,7 @@ class Workspace:
             bias: Intercept.
         """
         self.extend(channels)
-        for step, sources in zip(self.step_kernels, self.kernel_sources, strict=True):
-            for dst, (a, b, sign) in zip(step, sources, strict=False):  # singles: 1 of 2
-                if b < 0:
-                    np.copyto(dst, kernels[a])
-                elif sign > 0:
-                    np.add(kernels[a], kernels[b], out=dst)
-                else:  # 2 (Ta - Tb)
-                    np.subtract(kernels[a], kernels[b], out=dst)
-                    dst *= 2.0
+        fill_step_kernels(self.kernel_sources, kernels, self.step_kernels)
         self.bias[0] = bias
         for args in self.out_args:
             args[-5] = out
@@ -286,14 +269,6 @@ class Workspace:
         finally:
             for args in self.out_args:
                 args[-5] = None  # hold no reference to the caller's map
-
-
-def _own_term(responses: tuple[Response, ...]) -> Term | None:
-    """The term of a single-filter step whose response is exactly one term, or None."""
-    resp = responses[0]
-    if isinstance(resp, tuple) and len(resp) == 1 and resp[0][0] == 1:
-        return resp[0][1]
-    return None
 
 
 def _located(view: np.ndarray, pool: _Pool) -> tuple[np.ndarray, int, int]:
