@@ -17,8 +17,6 @@ from grasp_sim.vision.features import (
     feature_names,
     feature_offsets,
     get_feature_set,
-    materialize,
-    materialized_logit_map,
 )
 from grasp_sim.vision.filters import (
     DEFAULT_ENERGY,
@@ -35,6 +33,7 @@ from grasp_sim.vision.filters import (
 )
 from grasp_sim.vision.fitting import RIDGE, fingerprint, fit, sample_pixels
 from grasp_sim.vision.image import check_image
+from grasp_sim.vision.materialized import materialize, materialized_logit_map
 from grasp_sim.vision.points import good_points, top_k
 
 __all__ = [

@@ -18,9 +18,10 @@ import cv2
 import numpy as np
 
 from grasp_sim.vision.dense import dense_logit_map
-from grasp_sim.vision.features import FEATURE_SETS, get_feature_set, materialize
-from grasp_sim.vision.features import materialized_logit_map as _materialized
+from grasp_sim.vision.features import FEATURE_SETS, get_feature_set
 from grasp_sim.vision.fitting import fit, sample_pixels
+from grasp_sim.vision.materialized import materialize
+from grasp_sim.vision.materialized import materialized_logit_map as _materialized
 
 BENCH_SIZE = (640, 480)  # (width, height) of the benchmark image [px]
 DEFAULT_FIT_PIXELS = 100_000

@@ -31,14 +31,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from grasp_sim.vision.features import (
-    FeatureSet,
-    channels8,
-    filter_energy,
-    get_feature_set,
-    prepare_image,
-    scale_planes,
-)
+from grasp_sim.vision.energies import channels8, filter_energy, scale_planes
+from grasp_sim.vision.features import FeatureSet, get_feature_set, prepare_image
 from grasp_sim.vision.filters import DEFAULT_ENERGY, Energy, get_energy
 from grasp_sim.vision.workspace import get_workspace
 

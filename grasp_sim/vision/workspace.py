@@ -254,7 +254,7 @@ class Workspace:
 
         Args:
             out: Output, shape (H, W), float32.
-            channels: 8-bit channels, shape (H, W, C) (features.channels8).
+            channels: 8-bit channels, shape (H, W, C) (energies.channels8).
             kernels: Window weights, shape (F, window, window) (window_kernels).
             bias: Intercept.
         """
