@@ -1,8 +1,10 @@
 """Experiments: many grasp episodes over feature sets x objects x seeded trials, run in
 parallel into a resumable log and tallied with confidence intervals.
 
-- :mod:`~grasp_sim.experiments.config`: TOML configs and the trial grid with its seeds.
-- :mod:`~grasp_sim.experiments.backends`: where trials run (process pool or Ray).
+- :mod:`~grasp_sim.experiments.config`: TOML configs; :mod:`~grasp_sim.experiments.grid`:
+  the trial grid with its seeds.
+- :mod:`~grasp_sim.experiments.backends`: where trials run: ``process_backend`` (a pebble
+  process pool) or ``ray_backend`` (Ray), both calling ``worker``.
 - :mod:`~grasp_sim.experiments.runner`: the output folder, its log and resume.
 - :mod:`~grasp_sim.experiments.stats`: Wilson intervals, Fisher tests, tallies.
 - :mod:`~grasp_sim.experiments.report`: summary.md, summary.csv and success.png.

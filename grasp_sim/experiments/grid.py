@@ -1,0 +1,161 @@
+"""The experiment grid: an experiment's settings, its trials, and each trial's seed.
+
+:class:`ExperimentConfig` holds feature sets x objects x trials and the settings every
+trial gets; :meth:`ExperimentConfig.plan` lists its :class:`Trial` s, each seeded by
+:func:`trial_seed` from (experiment seed, object, index) alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from grasp_sim.exceptions import ConfigError
+
+DEFAULT_TRIAL_FN = "grasp_sim.episode:run_trial"
+# Generous against the ~3 s of an episode: a worker's first trial also pays its imports.
+DEFAULT_TIMEOUT_S = 180.0
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One grasp trial of an experiment's grid.
+
+    Attributes:
+        object: Object name or mesh path.
+        features: Feature set or baseline.
+        index: Index of the trial within its object x feature-set pair.
+        seed: The episode seed, :func:`trial_seed` of (experiment seed, object, index).
+    """
+
+    object: str
+    features: str
+    index: int
+    seed: int
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        """What identifies the trial in the log: (object, features, index)."""
+        return self.object, self.features, self.index
+
+    def payload(self, settings: Mapping[str, Any]) -> dict[str, Any]:
+        """The dict the trial callable receives (API.md, ``run_trial``)."""
+        return {
+            "object": self.object,
+            "features": self.features,
+            "seed": self.seed,
+            "settings": dict(settings),
+        }
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One experiment: the grid of feature sets x objects x trials, and its settings.
+
+    Attributes:
+        features: Feature sets and baselines, in report order.
+        objects: Built-in object names or mesh paths, in report order.
+        trials: Trials per object x feature set.
+        seed: Base seed of every trial seed.
+        lighting: Lighting ranges, handed to the episode as ``settings["lighting"]``.
+        pose: Pose ranges, handed to the episode as ``settings["pose"]``.
+        episode: Episode settings (the ``[episode]`` table less the runner's keys).
+        trial_fn: The trial callable, ``"module:function"``, taking a trial dict and
+            returning an episode record dict.
+        timeout_s: Wall-clock limit of one trial [s].
+        name: A label for the report (the config file's stem by default).
+        description: Free text from the config.
+    """
+
+    features: tuple[str, ...]
+    objects: tuple[str, ...]
+    trials: int
+    seed: int
+    lighting: Mapping[str, Any] = field(default_factory=dict)
+    pose: Mapping[str, Any] = field(default_factory=dict)
+    episode: Mapping[str, Any] = field(default_factory=dict)
+    trial_fn: str = DEFAULT_TRIAL_FN
+    timeout_s: float = DEFAULT_TIMEOUT_S
+    name: str = "experiment"
+    description: str = ""
+
+    def settings(self) -> dict[str, Any]:
+        """The settings dict every trial of this experiment hands to the episode."""
+        settings = dict(self.episode)
+        if self.lighting:
+            settings["lighting"] = dict(self.lighting)
+        if self.pose:
+            settings["pose"] = dict(self.pose)
+        return settings
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as a TOML-shaped dict; :func:`parse_config` reads it back."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "features": list(self.features),
+            "objects": list(self.objects),
+            "trials": self.trials,
+            "seed": self.seed,
+            "lighting": dict(self.lighting),
+            "pose": dict(self.pose),
+            "episode": {**self.episode, "function": self.trial_fn, "timeout_s": self.timeout_s},
+        }
+
+    def identity(self) -> dict[str, Any]:
+        """What makes two runs the same experiment.
+
+        The trial count is left out on purpose: trial seeds do not depend on it, so a
+        larger ``--trials`` extends the same grid. The label and time limit change no record.
+        """
+        identity = self.to_dict()
+        for key in ("name", "description", "trials"):
+            del identity[key]
+        del identity["episode"]["timeout_s"]
+        return identity
+
+    def plan(self) -> list[Trial]:
+        """Every trial of the grid, trial index outermost.
+
+        Interleaving objects and feature sets means a run stopped half-way has tallied every
+        pair about equally often.
+        """
+        return [
+            Trial(obj, features, index, trial_seed(self.seed, obj, index))
+            for index in range(self.trials)
+            for obj in self.objects
+            for features in self.features
+        ]
+
+    def with_trials(self, trials: int) -> ExperimentConfig:
+        """The same experiment with another trial count (``--trials``)."""
+        _check_int("trials", trials, minimum=1)
+        return dataclasses.replace(self, trials=trials)
+
+
+def trial_seed(seed: int, obj: str, index: int) -> int:
+    """The seed of trial ``index`` of object ``obj``: a function of these three alone.
+
+    Args:
+        seed: The experiment's base seed (>= 0).
+        obj: The object's name or mesh path, as written in the config.
+        index: The trial's index within its object x feature-set pair (>= 0).
+
+    Returns:
+        A seed in [0, 2**32), the same for every feature set.
+    """
+    # SeedSequence mixes the three words well, so neighbouring trials get unrelated seeds;
+    # crc32 (unlike hash()) is the same in every process.
+    words = [seed, zlib.crc32(obj.encode("utf-8")), index]
+    return int(np.random.SeedSequence(words).generate_state(1, dtype=np.uint32)[0])
+
+
+def _check_int(key: str, value: Any, *, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(f"{key!r} must be an integer >= {minimum}, not {value!r}")
+    return value

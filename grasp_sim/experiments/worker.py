@@ -1,0 +1,96 @@
+"""What every backend's workers run: the trial callable, one trial, and error records.
+
+A worker looks up the trial callable ``"module:function"`` once, runs a trial through
+:func:`execute_trial` and returns its record, JSON round-tripped; a trial that runs to no
+outcome gets an :func:`error_record` instead.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from grasp_sim.exceptions import ConfigError
+from grasp_sim.experiments.grid import Trial
+from grasp_sim.experiments.stats import ERROR, STAGES
+
+# One BLAS/OpenMP thread a worker, and one software-rendering (Mesa llvmpipe) thread: the
+# workers already fill the cores.
+WORKER_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "LP_NUM_THREADS": "1",
+}
+
+_trial_fns: dict[str, Callable[[dict], dict]] = {}
+
+
+def resolve_trial_fn(path: str) -> Callable[[dict], dict]:
+    """Imports the trial callable ``"module:function"``.
+
+    Raises:
+        ConfigError: The module or function cannot be imported.
+    """
+    if path not in _trial_fns:
+        module_name, _, attr = path.partition(":")
+        try:
+            fn = getattr(importlib.import_module(module_name), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"trial function {path!r} cannot be imported: {exc}") from None
+        if not callable(fn):
+            raise ConfigError(f"trial function {path!r} is not callable")
+        _trial_fns[path] = fn
+    return _trial_fns[path]
+
+
+def error_record(trial: Trial, reason: str, elapsed_s: float | None = None) -> dict[str, Any]:
+    """The record of a trial that ran to no outcome (DESIGN.md keys, ``failure="error"``)."""
+    timings = dict.fromkeys(STAGES)
+    timings["total_s"] = elapsed_s
+    return {
+        "object": trial.object,
+        "features": trial.features,
+        "seed": trial.seed,
+        "trial": trial.index,
+        "success": False,
+        "failure": ERROR,
+        "error": reason,
+        "grasp_pixel": None,
+        "grasp_point_world": None,
+        "grasp_point_error_m": None,
+        "lift_m": None,
+        "timings": timings,
+    }
+
+
+def execute_trial(trial_fn: str, trial: Trial, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """Runs one trial in a worker and returns its record, an error record if it raises.
+
+    The record gets the trial's index (``"trial"``) and is round-tripped through JSON, so
+    what the log holds is exactly what every backend returns.
+    """
+    import json
+
+    start = time.perf_counter()
+    try:
+        record = dict(resolve_trial_fn(trial_fn)(trial.payload(settings)))
+        record["trial"] = trial.index
+        record = json.loads(json.dumps(record, allow_nan=False))
+    except Exception as exc:  # noqa: BLE001 - any failure of a trial is its record, not ours
+        return error_record(trial, _describe(exc), time.perf_counter() - start)
+    if (record.get("object"), record.get("features"), record.get("seed")) != (
+        trial.object,
+        trial.features,
+        trial.seed,
+    ):
+        reason = "the record names another trial than the one run"
+        return error_record(trial, reason, time.perf_counter() - start)
+    return record
+
+
+def _describe(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {lines[-1] if lines else ''}".rstrip(": ")
