@@ -8,70 +8,31 @@ every run.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import trimesh
 
 from grasp_sim.world import shapes as sh
-from grasp_sim.world.objects import ObjectSpec, Part
-
-
-def _part(name, visual, material, grasp="none", hulls=None, share=None) -> Part:
-    if hulls is None:
-        hulls = (sh.hull(visual),)
-    return Part(name, visual, tuple(hulls), material, grasp, share)
-
-
-def _vessel(outer, wall, bottom, material, grasp="none", name="body") -> Part:
-    """An open vessel: a thin revolved shell that collides as its solid hull."""
-    visual = sh.revolve(sh.shell_profile(outer, wall, bottom))
-    return _part(name, visual, material, grasp)
-
-
-def _handle(x_low, x_high, z_low, z_high, reach, radius, material, grasp="all") -> Part:
-    rods, balls = sh.arc_handle(x_low, x_high, z_low, z_high, reach, radius)
-    return _part(
-        "handle",
-        trimesh.util.concatenate(rods + balls),
-        material,
-        grasp,
-        [r.convex_hull for r in rods],
-    )
-
-
-def _shifted(parts, dx=0.0, dy=0.0, suffix=""):
-    out = []
-    for p in parts:
-        T = np.eye(4)
-        T[:2, 3] = dx, dy
-        out.append(
-            replace(
-                p,
-                name=p.name + suffix,
-                visual=p.visual.copy().apply_transform(T),
-                hulls=tuple(h.copy().apply_transform(T) for h in p.hulls),
-            )
-        )
-    return out
+from grasp_sim.world.objects import ObjectSpec
+from grasp_sim.world.part_builders import handle, part, shifted, vessel
 
 
 def _mug_parts(material="ceramic"):
     # Typical 330 ml mug: 80 mm across, 95 mm tall; handle 30 mm out. Grasp: the handle
     # and the upper body, stopping 1 cm below the rim so a hand closing from the side
     # gets round it (a hand grasps a mug by either).
-    body = _vessel(
+    body = vessel(
         [(0.039, 0.0), (0.040, 0.003), (0.040, 0.095)], 0.004, 0.006, material, (0.05, 0.085)
     )
-    return [body, _handle(0.038, 0.038, 0.02, 0.078, 0.030, 0.0055, material)]
+    return [body, handle(0.038, 0.038, 0.02, 0.078, 0.030, 0.0055, material)]
 
 
 def _tea_cup_parts():
     # Tea cup: 84 mm rim, 62 mm tall, flared; small handle. Grasp: the handle.
     outer = [(0.024, 0.0), (0.026, 0.006), (0.034, 0.035), (0.042, 0.062)]
     return [
-        _vessel(outer, 0.003, 0.005, "ceramic"),
-        _handle(0.0283, 0.0369, 0.02, 0.05, 0.022, 0.004, "ceramic"),
+        vessel(outer, 0.003, 0.005, "ceramic"),
+        handle(0.0283, 0.0369, 0.02, 0.05, 0.022, 0.004, "ceramic"),
     ]
 
 
@@ -89,10 +50,10 @@ def _pencil_parts():
     tip_pts = np.vstack([segment(0.07, 0.0701).vertices, [[0.0875, 0, r_flat]]])
     tip = trimesh.convex.convex_hull(tip_pts)
     return [
-        _part("end", segment(-0.0875, -0.03), "wood"),
-        _part("middle", segment(-0.03, 0.03), "wood", "all"),
-        _part("front", segment(0.03, 0.07), "wood"),
-        _part("tip", tip, "wood"),
+        part("end", segment(-0.0875, -0.03), "wood"),
+        part("middle", segment(-0.03, 0.03), "wood", "all"),
+        part("front", segment(0.03, 0.07), "wood"),
+        part("tip", tip, "wood"),
     ]
 
 
@@ -108,7 +69,7 @@ def build_library() -> dict[str, ObjectSpec]:
     add(
         "cereal_bowl",
         "training",
-        [_vessel(bowl, 0.005, 0.006, "ceramic", (0.052, 0.2))],
+        [vessel(bowl, 0.005, 0.006, "ceramic", (0.052, 0.2))],
         0.30,
         "ceramic bowl 160 mm across; grasp: the rim",
     )
@@ -119,8 +80,8 @@ def build_library() -> dict[str, ObjectSpec]:
         # 85 mm long fits the BarrettHand's 86 mm opening at any yaw (a 140 mm whiteboard
         # eraser lying along y cannot be spanned from the right). Grasp: the block's upper part.
         [
-            _part("pad", sh.box((0.085, 0.05, 0.008), (0, 0, 0.004)), "rubber", share=0.2),
-            _part(
+            part("pad", sh.box((0.085, 0.05, 0.008), (0, 0, 0.004)), "rubber", share=0.2),
+            part(
                 "block",
                 sh.extrude(sh.rounded_rect(0.081, 0.046, 0.008), 0.008, 0.045),
                 "plastic",
@@ -137,11 +98,11 @@ def build_library() -> dict[str, ObjectSpec]:
         "martini_glass",
         "training",
         [
-            _part("base", sh.cylinder(0.037, 0.0, 0.005), "glass", share=0.35),
-            _part(
+            part("base", sh.cylinder(0.037, 0.0, 0.005), "glass", share=0.35),
+            part(
                 "stem", sh.cylinder(0.0045, 0.005, 0.1005, sections=16), "glass", "all", share=0.15
             ),
-            _part("bowl", martini_bowl, "glass", share=0.5),
+            part("bowl", martini_bowl, "glass", share=0.5),
         ],
         0.20,
         "martini glass 172 mm tall; grasp: the stem",
@@ -151,24 +112,22 @@ def build_library() -> dict[str, ObjectSpec]:
         "stapler",
         "training",
         [
-            _part("base", sh.box((0.16, 0.038, 0.012), (0, 0, 0.006)), "metal", share=0.45),
-            _part(
+            part("base", sh.box((0.16, 0.038, 0.012), (0, 0, 0.006)), "metal", share=0.45),
+            part(
                 "arm", sh.box((0.15, 0.032, 0.018), (0.005, 0, 0.023)), "plastic", "all", share=0.40
             ),
-            _part(
-                "hinge", sh.box((0.025, 0.034, 0.02), (-0.0675, 0, 0.022)), "plastic", share=0.15
-            ),
+            part("hinge", sh.box((0.025, 0.034, 0.02), (-0.0675, 0, 0.022)), "plastic", share=0.15),
         ],
         0.25,
         "desk stapler 160 mm long; grasp: the top arm",
     )
     add("tea_cup", "training", _tea_cup_parts(), 0.18, "tea cup 84 mm rim; grasp: the handle")
     add("pencil", "training", _pencil_parts(), 0.007, "HB pencil lying down; grasp: the middle")
-    two_cups = _shifted(_tea_cup_parts(), dy=0.05, suffix="") + _shifted(
+    two_cups = shifted(_tea_cup_parts(), dy=0.05, suffix="") + shifted(
         _tea_cup_parts(), dy=-0.05, suffix="_2"
     )
     add("two_tea_cups", "training", two_cups, 0.36, "two tea cups side by side; grasp: the handles")
-    two_mugs = _shifted(_mug_parts(), dy=0.046) + _shifted(_mug_parts(), dy=-0.046, suffix="_2")
+    two_mugs = shifted(_mug_parts(), dy=0.046) + shifted(_mug_parts(), dy=-0.046, suffix="_2")
     add(
         "two_mugs",
         "training",
@@ -193,7 +152,7 @@ def build_library() -> dict[str, ObjectSpec]:
     add(
         "bottle",
         "novel",
-        [_part("body", sh.revolve(wine), "glass", (0.22, 0.4))],
+        [part("body", sh.revolve(wine), "glass", (0.22, 0.4))],
         0.50,
         "glass bottle 300 mm tall; grasp: the neck",
     )
@@ -208,14 +167,14 @@ def build_library() -> dict[str, ObjectSpec]:
         "calculator",
         "novel",
         [
-            _part(
+            part(
                 "body",
                 sh.extrude(sh.rounded_rect(0.085, 0.16, 0.008), 0.0, 0.016),
                 "plastic",
                 (0.002, 0.0155),
             ),
-            _part("display", sh.box((0.065, 0.03, 0.001), (0, 0.05, 0.0165)), "glass", hulls=()),
-            _part("keys", keys, "rubber", hulls=()),
+            part("display", sh.box((0.065, 0.03, 0.001), (0, 0.05, 0.0165)), "glass", hulls=()),
+            part("keys", keys, "rubber", hulls=()),
         ],
         0.10,
         "pocket calculator 85x160 mm; grasp: its side walls",
@@ -224,7 +183,7 @@ def build_library() -> dict[str, ObjectSpec]:
         "small_cup",
         "novel",
         [
-            _vessel(
+            vessel(
                 [(0.020, 0), (0.021, 0.004), (0.026, 0.045)], 0.0025, 0.004, "ceramic", (0.030, 0.1)
             )
         ],
@@ -235,10 +194,8 @@ def build_library() -> dict[str, ObjectSpec]:
         "hammer",
         "novel",
         [
-            _part(
-                "handle", sh.box((0.26, 0.026, 0.030), (0.0, 0, 0.015)), "wood", "all", share=0.3
-            ),
-            _part("head", sh.box((0.032, 0.11, 0.032), (0.146, 0, 0.016)), "metal", share=0.7),
+            part("handle", sh.box((0.26, 0.026, 0.030), (0.0, 0, 0.015)), "wood", "all", share=0.3),
+            part("head", sh.box((0.032, 0.11, 0.032), (0.146, 0, 0.016)), "metal", share=0.7),
         ],
         0.55,
         "claw hammer lying down; grasp: the handle",
@@ -247,10 +204,8 @@ def build_library() -> dict[str, ObjectSpec]:
         "shampoo_bottle",
         "novel",
         [
-            _part(
-                "body", sh.extrude(sh.ellipse(0.033, 0.02), 0.0, 0.17), "plastic", (0.085, 0.155)
-            ),
-            _part("cap", sh.cylinder(0.013, 0.17, 0.195, sections=24), "plastic"),
+            part("body", sh.extrude(sh.ellipse(0.033, 0.02), 0.0, 0.17), "plastic", (0.085, 0.155)),
+            part("cap", sh.cylinder(0.013, 0.17, 0.195, sections=24), "plastic"),
         ],
         0.35,
         "shampoo bottle 195 mm tall, 66x40 mm; grasp: the upper body",
@@ -259,7 +214,7 @@ def build_library() -> dict[str, ObjectSpec]:
     add(
         "duct_tape",
         "novel",
-        [_part("roll", sh.revolve(tape), "tape", "all")],
+        [part("roll", sh.revolve(tape), "tape", "all")],
         0.16,
         "roll of duct tape 110 mm across; grasp: the roll",
     )
@@ -279,7 +234,7 @@ def build_library() -> dict[str, ObjectSpec]:
     add(
         "plastic_water_bottle",
         "validation",
-        [_part("body", sh.revolve(pet), "plastic", (0.09, 0.165))],
+        [part("body", sh.revolve(pet), "plastic", (0.09, 0.165))],
         0.25,
         "500 ml PET bottle, 66 mm across; grasp: the upper body",
     )
@@ -287,8 +242,8 @@ def build_library() -> dict[str, ObjectSpec]:
         "steel_water_bottle",
         "validation",
         [
-            _part("body", sh.cylinder(0.036, 0.0, 0.225), "metal", (0.11, 0.21), share=0.9),
-            _part("cap", sh.cylinder(0.030, 0.225, 0.25, sections=24), "plastic", share=0.1),
+            part("body", sh.cylinder(0.036, 0.0, 0.225), "metal", (0.11, 0.21), share=0.9),
+            part("cap", sh.cylinder(0.030, 0.225, 0.25, sections=24), "plastic", share=0.1),
         ],
         0.45,
         "steel bottle 72 mm across, 250 mm tall; grasp: the upper body",
@@ -298,20 +253,20 @@ def build_library() -> dict[str, ObjectSpec]:
     hex_visual = trimesh.util.concatenate(
         [sh.extrude(hex_out, 0.0, 0.006), sh.extrude(hex_out, 0.006, 0.10, [hex_in])]
     )
-    hex_body = _part(
+    hex_body = part(
         "body", hex_visual, "ceramic", (0.055, 0.09), hulls=[sh.extrude(hex_out, 0.0, 0.10)]
     )
     add(
         "hexagonal_mug",
         "validation",
-        [hex_body, _handle(0.034, 0.034, 0.025, 0.083, 0.030, 0.0055, "ceramic")],
+        [hex_body, handle(0.034, 0.034, 0.025, 0.083, 0.030, 0.0055, "ceramic")],
         0.35,
         "hexagonal mug 73 mm across the flats; grasp: handle and upper body",
     )
     add(
         "box",
         "validation",
-        [_part("body", sh.box((0.06, 0.06, 0.13), (0, 0, 0.065)), "paper", (0.065, 0.125))],
+        [part("body", sh.box((0.06, 0.06, 0.13), (0, 0, 0.065)), "paper", (0.065, 0.125))],
         0.20,
         "cardboard box 60x60x130 mm; grasp: the upper half of the sides",
     )

@@ -6,86 +6,57 @@ nothing, or a height band. The grasp region is rendered as separate visual geoms
 that its mask is a segmentation render restricted to those geoms (``scene``).
 
 Object frame: z up, the lowest point at z = 0, the footprint centred on the origin.
+The spec types live in ``object_spec``, user mesh loading in ``user_mesh``; both are
+re-exported here.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import trimesh
 
-from grasp_sim.exceptions import ConfigError, MeshError, UnknownNameError
+from grasp_sim.exceptions import ConfigError, UnknownNameError
 from grasp_sim.world import shapes as sh
+from grasp_sim.world.object_spec import CLASSES, MATERIALS, GraspRule, ObjectSpec, Part
+from grasp_sim.world.user_mesh import (
+    MESH_DENSITY,
+    MESH_MASS_RANGE_KG,
+    MESH_MAX_EXTENT_M,
+    MESH_MAX_PARTS,
+    MESH_MIN_EXTENT_M,
+    MESH_SUFFIXES,
+    load_mesh_object,
+)
 
-CLASSES = ("training", "novel", "validation")
-MATERIALS = ("ceramic", "glass", "metal", "plastic", "wood", "rubber", "paper", "tape")
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
-# A user mesh: sizes outside this range are almost surely in the wrong unit (mm, or cm).
-MESH_MIN_EXTENT_M, MESH_MAX_EXTENT_M = 0.01, 1.0
-MESH_DENSITY = 400.0  # [kg/m^3] default for a user mesh's hull (a hollow household object)
-MESH_MASS_RANGE_KG = (0.02, 0.5)  # the hand holds 0.5 kg (issue 3)
-MESH_MAX_PARTS = 8  # collision pieces kept for a user mesh (largest first), for speed
+__all__ = [
+    "CLASSES",
+    "MATERIALS",
+    "MESH_DENSITY",
+    "MESH_MASS_RANGE_KG",
+    "MESH_MAX_EXTENT_M",
+    "MESH_MAX_PARTS",
+    "MESH_MIN_EXTENT_M",
+    "MESH_SUFFIXES",
+    "OBJECTS",
+    "TOP_FRACTION",
+    "VALIDATION_OBJECTS",
+    "GraspRule",
+    "ObjectSpec",
+    "Part",
+    "get_object",
+    "load_mesh_object",
+    "mass_properties",
+    "surface_points",
+    "visual_pieces",
+    "with_grasp_region",
+]
+
 TOP_FRACTION = 0.30  # "top" grasp region: the upper 30% of the object's height
-
-# A grasp rule: "all", "none", or a height band (z0, z1) [m] in the object frame.
-GraspRule = str | tuple[float, float]
-
-
-@dataclass(frozen=True, eq=False)
-class Part:
-    """One piece of an object.
-
-    Attributes:
-        name: Part name, unique within the object ("body", "handle", ...).
-        visual: Visual surface [m], object frame.
-        hulls: Convex collision pieces [m]; empty for visual-only decoration.
-        material: One of MATERIALS; the scene draws colours for it.
-        grasp: "all", "none" or a height band (z0, z1) [m] of good grasping points.
-        mass_share: Fraction of the object's mass; None shares by hull volume.
-    """
-
-    name: str
-    visual: trimesh.Trimesh
-    hulls: tuple[trimesh.Trimesh, ...]
-    material: str
-    grasp: GraspRule = "none"
-    mass_share: float | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class ObjectSpec:
-    """An object of the library or a user's mesh.
-
-    Attributes:
-        name: Registry name (or the mesh file's stem).
-        cls: "training", "novel" or "validation".
-        parts: The object's parts (object frame, lowest point at z = 0).
-        mass_kg: Total mass [kg].
-        description: One line for humans.
-        source: "library" or the mesh path.
-        size_m: Bounding-box extents (x, y, z) [m], computed from the parts.
-    """
-
-    name: str
-    cls: str
-    parts: tuple[Part, ...]
-    mass_kg: float
-    description: str = ""
-    source: str = "library"
-    size_m: tuple[float, float, float] = field(init=False)
-
-    def __post_init__(self) -> None:
-        lo, hi = _bounds(self.parts)
-        object.__setattr__(self, "size_m", tuple(float(v) for v in hi - lo))
-
-    @property
-    def height_m(self) -> float:
-        """Height of the object [m]."""
-        return self.size_m[2]
 
 
 @functools.lru_cache(maxsize=64)  # cutting the bands costs ms; a spec never changes
@@ -224,76 +195,15 @@ def get_object(name_or_path: str | Path, grasp_region: str | None = None) -> Obj
     return with_grasp_region(spec, grasp_region) if grasp_region else spec
 
 
-def load_mesh_object(path: Path, cls: str = "novel") -> ObjectSpec:
-    """Makes an ObjectSpec from a mesh file (metres, z up).
-
-    Collision: the convex hull of each connected component, at most MESH_MAX_PARTS of them
-    (largest first); a single non-convex piece collides as its hull. (coacd would give a
-    finer decomposition but costs seconds a mesh; hulls keep scene builds fast.)
-    Mass: MESH_DENSITY times the hull volume, clipped to MESH_MASS_RANGE_KG.
-    Grasp region: none (``get_object`` applies "top" by default).
-    """
-    if not path.is_file():
-        raise MeshError(f"mesh file not found: {path}")
-    if path.suffix.lower() not in MESH_SUFFIXES:
-        raise MeshError(f"not a mesh file: {path} (expected {', '.join(MESH_SUFFIXES)})")
-    try:
-        mesh = trimesh.load(str(path), force="mesh", process=True)
-    except Exception as exc:  # trimesh raises many kinds for a broken file
-        raise MeshError(
-            f"cannot load mesh {path}: {type(exc).__name__}: {exc}".splitlines()[0]
-        ) from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) < 4:
-        raise MeshError(f"mesh {path} is empty (no triangles)")
-    if not np.isfinite(mesh.vertices).all():
-        raise MeshError(f"mesh {path} has non-finite vertices")
-    extent = float(mesh.extents.max())
-    if not MESH_MIN_EXTENT_M <= extent <= MESH_MAX_EXTENT_M:
-        raise MeshError(
-            f"mesh {path} is {extent:g} m across; expected {MESH_MIN_EXTENT_M:g} to "
-            f"{MESH_MAX_EXTENT_M:g} m (is it in metres?)"
-        )
-    lo, hi = mesh.bounds
-    mesh = mesh.copy()
-    mesh.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
-    hulls = _component_hulls(mesh)
-    if not hulls:
-        raise MeshError(f"mesh {path} is flat (no volume to collide with)")
-    volume = sum(h.volume for h in hulls)
-    mass = float(np.clip(MESH_DENSITY * volume, *MESH_MASS_RANGE_KG))
-    part = Part("mesh", mesh, tuple(hulls), "plastic")
-    return ObjectSpec(path.stem, cls, (part,), mass, f"user mesh {path.name}", str(path))
-
-
-def _component_hulls(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
-    pieces = mesh.split(only_watertight=False) if len(mesh.faces) < 200_000 else [mesh]
-    hulls = []
-    for piece in pieces:
-        try:
-            with np.errstate(invalid="ignore", divide="ignore"):  # flat pieces have no volume
-                h = piece.convex_hull
-                volume = h.volume
-        except Exception:  # qhull fails on flat or degenerate pieces: they cannot collide
-            continue
-        if volume > 1e-9:
-            hulls.append(h)
-    return sorted(hulls, key=lambda h: -h.volume)[:MESH_MAX_PARTS]
-
-
 def _looks_like_path(text: str) -> bool:
     return Path(text).suffix.lower() in MESH_SUFFIXES or "/" in text or Path(text).is_file()
-
-
-def _bounds(parts) -> tuple[np.ndarray, np.ndarray]:
-    b = np.array([p.visual.bounds for p in parts])
-    return b[:, 0].min(0), b[:, 1].max(0)
 
 
 OBJECTS: dict[str, ObjectSpec]  # name -> spec; built on first access (below)
 
 
 def __getattr__(name: str):
-    # OBJECTS is built on first use (PEP 562): the catalogue imports the types above, and a
+    # OBJECTS is built on first use (PEP 562): the catalogue imports this module's types, and a
     # lazy registry keeps `import grasp_sim.world.objects` cheap.
     if name == "OBJECTS":
         from grasp_sim.world.library import build_library
