@@ -1,7 +1,9 @@
 """The paper's analyses, regenerated from grasp_sim's own data.
 
 - ``accuracy``: the paper's accuracy measure (top 15 of H against G in a 5x5 window,
-  within 2 percentage points) and ground-truth measures (top-15 precision, ROC-AUC).
+  within 2 percentage points) and ground-truth measures (top-15 precision, ROC-AUC),
+  re-exported from ``paper_measure`` and ``ground_truth``, and every measure of one
+  image with per-class means.
 - ``pca``: eigen-spectrum, eigenvectors for 99% energy, per-filter and window loadings.
 - ``lda``: LDA against logistic regression, confusion matrices on held-out features.
 - ``timing``: seconds to classify a 640x480 image against the feature count.

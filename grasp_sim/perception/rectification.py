@@ -1,0 +1,89 @@
+"""Rectification of a calibrated stereo rig (``cv2.stereoRectify`` with zero distortion).
+
+Frames: camera frames follow OpenCV (x right, y down, z forward); ``rig.T_world_left``
+maps left-camera points to the world.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Protocol
+
+import cv2
+import numpy as np
+
+
+class CalibratedRig(Protocol):
+    """What stereo needs from a rig (``grasp_sim.world.StereoRig`` satisfies it)."""
+
+    K: np.ndarray  # (3, 3) intrinsics shared by both eyes [px]
+    width: int  # [px]
+    height: int  # [px]
+    T_world_left: np.ndarray  # (4, 4) left camera (OpenCV frame) -> world
+    T_world_right: np.ndarray  # (4, 4) right camera (OpenCV frame) -> world
+
+
+@dataclass(frozen=True)
+class Rectification:
+    """Rectification of a rig (``cv2.stereoRectify`` with zero distortion).
+
+    Attributes:
+        R1: (3, 3) rotation left camera -> rectified left camera.
+        P1: (3, 4) rectified left projection [px].
+        Q: (4, 4) reprojection (u, v, disparity, 1) -> homogeneous rectified-left point [m].
+        maps_left: (map_x, map_y) float32 (H, W) remap tables of the left eye.
+        maps_right: (map_x, map_y) float32 (H, W) remap tables of the right eye.
+    """
+
+    R1: np.ndarray
+    P1: np.ndarray
+    Q: np.ndarray
+    maps_left: tuple[np.ndarray, np.ndarray]
+    maps_right: tuple[np.ndarray, np.ndarray]
+    K: np.ndarray
+
+
+def rectify(rig: CalibratedRig) -> Rectification:
+    """Rectification of a rig, cached on its calibration numbers."""
+    K = np.asarray(rig.K, dtype=np.float64)
+    T_wl = np.asarray(rig.T_world_left, dtype=np.float64)
+    T_wr = np.asarray(rig.T_world_right, dtype=np.float64)
+    return _rectify_cached(
+        K.tobytes(), T_wl.tobytes(), T_wr.tobytes(), int(rig.width), int(rig.height)
+    )
+
+
+@lru_cache(maxsize=8)
+def _rectify_cached(
+    K_bytes: bytes, T_wl_bytes: bytes, T_wr_bytes: bytes, width: int, height: int
+) -> Rectification:
+    K = np.frombuffer(K_bytes).reshape(3, 3)
+    T_wl = np.frombuffer(T_wl_bytes).reshape(4, 4)
+    T_wr = np.frombuffer(T_wr_bytes).reshape(4, 4)
+    # OpenCV wants the pose of the left camera in the right camera's frame: X_r = R X_l + T.
+    T_rl = np.linalg.inv(T_wr) @ T_wl
+    size = (width, height)
+    zero = np.zeros(5)
+    R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(
+        K,
+        zero,
+        K,
+        zero,
+        size,
+        T_rl[:3, :3].copy(),
+        T_rl[:3, 3:].copy(),
+        flags=cv2.CALIB_ZERO_DISPARITY,
+        alpha=0,
+    )
+    maps_left = cv2.initUndistortRectifyMap(K, zero, R1, P1, size, cv2.CV_32FC1)
+    maps_right = cv2.initUndistortRectifyMap(K, zero, R2, P2, size, cv2.CV_32FC1)
+    return Rectification(R1, P1, Q, tuple(maps_left), tuple(maps_right), K.copy())
+
+
+def rectified_pixel(rig: CalibratedRig, uv: tuple[float, float]) -> tuple[float, float]:
+    """Where the original-left pixel ``uv`` = (u, v) lies in the rectified left image."""
+    rect = rectify(rig)
+    pts = np.array([[uv]], dtype=np.float64)
+    out = cv2.undistortPoints(pts, rect.K, None, R=rect.R1, P=rect.P1)
+    return float(out[0, 0, 0]), float(out[0, 0, 1])
