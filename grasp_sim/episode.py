@@ -43,8 +43,6 @@ from grasp_sim.picking import (
     choose_grasp_pixel,
     workspace_roi,
 )
-from grasp_sim.picking import SNAP_SURFACE_TOL_M as SNAP_SURFACE_TOL_M
-from grasp_sim.picking import TABLE_EDGE_INSET_M as TABLE_EDGE_INSET_M
 
 FAILURE_CODES = (
     "no_grasp_point",
