@@ -45,7 +45,14 @@ def _tune_llvm() -> None:
 
 _tune_llvm()
 
-_JIT = {"cache": True, "fastmath": True, "boundscheck": False, "nogil": True}
+# fastmath: reassociation (vectorized sums) and contraction (FMAs) only, not "no NaN/inf", so
+# a non-finite weight still gives a non-finite logit.
+_JIT = {
+    "cache": True,
+    "fastmath": {"reassoc", "contract", "nsz"},
+    "boundscheck": False,
+    "nogil": True,
+}
 
 
 @njit(inline="always", **_JIT)
