@@ -237,3 +237,12 @@ def test_dense_matches_materialized_for_fitted_weights():
     scale = (np.abs(x * model.theta).sum(axis=1)).reshape(48, 64)
     error = np.abs(model.logit_map(image) - reference)
     assert np.all(error <= LOGIT_ATOL + FLOAT32_REL * scale)
+
+
+def test_a_nan_weight_gives_nan_logits_both_ways():
+    """No fast-math 'finite only' assumption: a NaN weight poisons every logit, as in x·theta."""
+    image = _random_image((20, 24), seed=40)
+    theta = np.zeros(get_feature_set("full").dim)
+    theta[7] = np.nan
+    assert np.isnan(dense_logit_map(image, "full", theta, 0.0)).all()
+    assert np.isnan(materialized_logit_map(image, "full", theta, 0.0)).all()
