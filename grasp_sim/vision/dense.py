@@ -16,14 +16,16 @@ Speed (numbers: ``grasp-sim bench classify``):
   the strip loop (its views, kernels and buffers) is planned once per feature set and image
   size, so a map is a flat list of calls (``workspace``).
 
-Measured (``full``, 640x480, one thread, per-call minima): the window steps are about 70%
-of the time (20 x 25 multiply-adds a pixel at ~30 G/s, plus 7 second passes), the OpenCV
-passes 22%, the extended planes and Python 8%. With OpenCV correlations instead of the
-compiled step (an energy map, a cv2.filter2D and a cv2.accumulate a filter) the map took 1.4x
-as long. Tried and slower: cv2.dnn convolutions (20 -> 1 and depthwise), a BLAS product over
-offsets, the FFT, uint8 input to the first passes, a 25-tap direct loop in place of the
-column sums, and one sweep down the image doing every filter a row (all 20 filters' rings
-outgrow L1, and each energy row is then read 5 times from L2: 9.0 ms against 8.8).
+Measured (``full``, 640x480, one thread, per-call minima, 8.2 ms in all): the window steps
+are about 70% (column sums 2.8 ms at ~60 G multiply-adds/s, the per-step combine 1.0 ms,
+energies and 13 in-step second passes 1.5 ms), the OpenCV passes 22%, the extended planes and
+Python calls 8%. Without the in-step second passes the map takes 1.1x as long, with OpenCV
+correlations instead of the compiled step (an energy map, a cv2.filter2D and a cv2.accumulate
+a filter) 1.4x. Tried and slower: cv2.dnn convolutions (20 -> 1 and depthwise), a BLAS product
+over offsets, the FFT, uint8 input to the first passes, a 25-tap direct loop in place of the
+column sums, one step for two filters (one combine for both), and one sweep down the image
+doing every filter a row (all 20 filters' rings outgrow L1, and each energy row is then read
+5 times from L2: 9.0 ms against 8.8).
 """
 
 from __future__ import annotations
