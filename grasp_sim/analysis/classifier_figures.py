@@ -88,11 +88,7 @@ def plot_accuracy_table(
                 hatch="//",
                 label=f"{label} (paper)",
             )
-    ax.set_xticks(x, classes, rotation=30, ha="right")
-    ax.set(ylabel=ylabel, title=title, ylim=(0, 1.05))
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish_class_bars(fig, ax, x, classes, path, title=title, ylabel=ylabel)
 
 
 def plot_ground_truth(
@@ -116,6 +112,11 @@ def plot_ground_truth(
         ax.bar(x + (i - (len(sets) - 1) / 2) * width, values[name], width, label=name)
     if chance is not None:
         ax.axhline(chance, color="k", lw=0.8, ls=":", label="chance")
+    return _finish_class_bars(fig, ax, x, classes, path, title=title, ylabel=ylabel)
+
+
+def _finish_class_bars(fig, ax, x, classes, path: Path, *, title: str, ylabel: str) -> Path:
+    """Class labels, a 0..1 axis and the legend outside the bars of a per-class plot; saves."""
     ax.set_xticks(x, classes, rotation=30, ha="right")
     ax.set(ylabel=ylabel, title=title, ylim=(0, 1.05))
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
