@@ -220,7 +220,7 @@ def window_step(kind, a, ar, ac, mode, taps, n, b, br, bc, kernels, ring, h, tmp
             for e in range(2 if pair else 1):
                 for i in range(w):
                     slot = (y + i) % w
-                    for j in range(w):
-                        c = kernels[e, i, j]
+                    for t in range(w):
+                        c = kernels[e, i, t]
                         for x in range(width):
-                            out[yo, x] += c * ring[e, slot, x + j]
+                            out[yo, x] += c * ring[e, slot, x + t]
