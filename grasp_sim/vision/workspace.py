@@ -57,7 +57,7 @@ class Workspace:
     """
 
     def __init__(self, fs: FeatureSet, height: int, width: int, energy: Energy):
-        self.fs, self.height, self.width, self.energy = fs, height, width, energy
+        self.fs, self.width, self.energy = fs, width, energy
         r, rk, pad = fs.radius, fs.filter_radius, fs.pad
         n_strips = -(-height * (width + 2 * r) // _STRIP_PIXELS)  # equal strips, ceil
         self.strip = -(-height // max(1, n_strips))
@@ -131,22 +131,27 @@ class Workspace:
                 values[name] = (view, buf)
             return values[name][0], name
 
+        def second_pass(term: Term, inter: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
+            """What the second pass of ``term`` reads of its first pass ``inter`` (the energy
+            region and the pass's margin), its 1-D factor and its axis."""
+            axis, _, scale, _ = self.first[term]
+            if axis == "row":  # the first pass ran along rows: the second runs along columns
+                factor = term.col * scale
+                m, k = (inter.shape[0] - hr) // 2, len(factor) // 2
+                return inter[m - k : m + hr + k], factor, "col"
+            factor = term.row * scale
+            m, k = (inter.shape[1] - wc) // 2, len(factor) // 2
+            return inter[:, m - k : m + wc + k], factor, "row"
+
         def term_value(term: Term) -> np.ndarray:
             """The map of ``term`` over the energy region: its second pass."""
             if term not in values:
-                axis, _, scale, _ = self.first[term]
                 inter, name = first_pass(term)
+                src, factor, axis = second_pass(term, inter)
+                k = len(factor) // 2
                 buf = pool.take()
-                if axis == "row":
-                    k = len(term.col) // 2
-                    m = (inter.shape[0] - hr) // 2
-                    src = inter[m - k : m + hr + k]
-                    view = filter2d(src, kernel_1d(term.col * scale, "col"), buf)[k : k + hr]
-                else:
-                    k = len(term.row) // 2
-                    m = (inter.shape[1] - wc) // 2
-                    src = inter[:, m - k : m + wc + k]
-                    view = filter2d(src, kernel_1d(term.row * scale, "row"), buf)[:, k : k + wc]
+                view = filter2d(src, kernel_1d(factor, axis), buf)
+                view = view[k : k + hr] if axis == "col" else view[:, k : k + wc]
                 values[term] = (view, buf)
                 release(name)
             return values[term][0]
@@ -196,19 +201,11 @@ class Workspace:
             term = lone_term(resps) if len(indices) == 1 else None
             if term is not None and uses[term] == 1 and term not in values:
                 # One separable response used nowhere else: the step does its second pass.
-                axis, _, scale, _ = self.first[term]
                 inter, name = first_pass(term)
-                if axis == "row":  # the first pass ran along rows: columns are left
-                    factor = term.col * scale
-                    m, k = (inter.shape[0] - hr) // 2, len(factor) // 2
-                    a, mode = inter[m - k :], _window.COLUMNS
-                else:
-                    factor = term.row * scale
-                    m, k = (inter.shape[1] - wc) // 2, len(factor) // 2
-                    a, mode = inter[:, m - k :], _window.ROWS
+                a, factor, axis = second_pass(term, inter)
                 taps = np.zeros(8, dtype=np.float32)
                 taps[: len(factor)] = factor
-                second = (mode, taps, len(factor))
+                second = (_window.COLUMNS if axis == "col" else _window.ROWS, taps, len(factor))
                 (b, bbuf), abuf = (a, None), None
             else:
                 maps = [response(resp, channel) for resp in resps]
