@@ -82,13 +82,18 @@ def _interleaved_medians(
     dense runs, then one materialized run) so that both see the same load on a shared
     machine and their ratio holds still."""
     rounds = max(1, rounds)
-    times: dict[str, list[tuple[float, float]]] = {"dense": [], "materialized": []}
+    dense_times, materialized_times = [], []
     for i in range(rounds):
         share = repeats // rounds + (i < repeats % rounds)
-        times["dense"] += [_time_s(dense) for _ in range(max(1, share))]
-        times["materialized"].append(_time_s(materialized))
-    medians = [tuple(float(np.median(c)) for c in zip(*t, strict=True)) for t in times.values()]
-    return medians[0], medians[1]
+        dense_times += [_time_s(dense) for _ in range(max(1, share))]
+        materialized_times.append(_time_s(materialized))
+    return _medians(dense_times), _medians(materialized_times)
+
+
+def _medians(times: list[tuple[float, float]]) -> tuple[float, float]:
+    """Median wall-clock and CPU seconds of (wall, CPU) pairs."""
+    wall, cpu = np.median(np.asarray(times), axis=0)
+    return float(wall), float(cpu)
 
 
 def _time_s(run: Callable[[], object]) -> tuple[float, float]:
