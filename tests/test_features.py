@@ -246,3 +246,30 @@ def test_a_nan_weight_gives_nan_logits_both_ways():
     theta[7] = np.nan
     assert np.isnan(dense_logit_map(image, "full", theta, 0.0)).all()
     assert np.isnan(materialized_logit_map(image, "full", theta, 0.0)).all()
+
+
+@pytest.mark.parametrize("name", ["full", "saxena"])
+@pytest.mark.parametrize("width", [64, 641])
+def test_window_step_rows_start_on_cache_lines(name, width):
+    """The rows the window steps sweep (scratch rings, responses read in place or by an
+    in-step column pass, and the output map) start on 64-byte lines: a 512-bit load that
+    straddles two lines costs two."""
+    from grasp_sim.vision import _window
+    from grasp_sim.vision.filters import get_energy
+    from grasp_sim.vision.workspace import aligned_empty, get_workspace
+
+    fs = get_feature_set(name)
+    workspace = get_workspace(fs, 50, width, get_energy("squared"))
+    for buffer in (workspace.ring, workspace.columns, workspace.row, *workspace.pool.buffers):
+        assert buffer.ctypes.data % 64 == 0
+        assert all(stride % 64 == 0 for stride in buffer.strides[:-1])
+    checked = 0
+    for args in workspace.out_args:
+        (a, ar, ac, mode), (b, br, bc) = args[1:5], args[7:10]
+        starts = [(a, ar, ac)] if mode != _window.ROWS else []
+        starts += [(b, br, bc)] if args[0] in (_window.PAIR_SQUARE, _window.PAIR_ABS) else []
+        for buffer, row, column in starts:
+            assert (buffer.ctypes.data + row * buffer.strides[0] + 4 * column) % 64 == 0
+            checked += 1
+    assert checked >= len(workspace.steps) // 2
+    assert aligned_empty((480, width)).ctypes.data % 64 == 0

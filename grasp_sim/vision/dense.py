@@ -36,7 +36,7 @@ import numpy as np
 from grasp_sim.vision.energies import channels8, filter_energy, scale_planes
 from grasp_sim.vision.features import FeatureSet, get_feature_set, prepare_image
 from grasp_sim.vision.filters import DEFAULT_ENERGY, Energy, get_energy
-from grasp_sim.vision.workspace import get_workspace
+from grasp_sim.vision.workspace import aligned_empty, get_workspace
 
 
 def window_kernels(fs: FeatureSet, theta: np.ndarray) -> np.ndarray:
@@ -75,7 +75,7 @@ def dense_logit_map(
     if theta.shape != (fs.dim,):
         raise ValueError(f"theta must have shape ({fs.dim},), got {theta.shape}")
     height, width = image.shape[:2]
-    out = np.empty((height, width), dtype=np.float32)
+    out = aligned_empty((height, width))
     channels = channels8(image, fs)
     get_workspace(fs, height, width, energy).window_logits(
         out, channels, window_kernels(fs, theta), bias

@@ -41,7 +41,7 @@ class _Pool:
 
     def take(self) -> np.ndarray:
         if not self.free:
-            self.buffers.append(np.empty(self.shape, dtype=np.float32))
+            self.buffers.append(aligned_empty(self.shape))
             return self.buffers[-1]
         return self.free.pop()
 
@@ -54,6 +54,11 @@ class Workspace:
     energy, reused across calls: reused buffers spare page faults, and the planned calls keep
     Python work out of the strip loop. A squared mirror pair needs no sum and difference maps
     (``passes.kernel_sources``).
+
+    Every row a window step sweeps starts on a 64-byte cache line (buffers aligned, row
+    strides padded, OpenCV outputs placed so): a 512-bit load across two lines costs two, and
+    with 644-float rows three rows in four straddled. Measured, ``full`` 640x480, alternating
+    processes, 16 rounds: minima 8.03 -> 7.38 ms, hyp12 2.37 -> 2.09 ms; maps bit-identical.
     """
 
     def __init__(self, fs: FeatureSet, height: int, width: int, energy: Energy):
@@ -72,11 +77,12 @@ class Workspace:
         w = fs.window
         self.kernel_sources = kernel_sources(self.steps, energy)  # refilled on each call
         self.step_kernels = np.zeros((len(self.steps), 2, w, w), dtype=np.float32)
-        self.ring = np.empty((2, w, width + 2 * r), dtype=np.float32)
-        self.columns = np.empty((w, width + 2 * r), dtype=np.float32)
-        self.row = np.empty(width + 2 * r, dtype=np.float32)  # a response row
+        self.ring = aligned_empty((2, w, _padded(width + 2 * r)))
+        self.columns = aligned_empty((w, _padded(width + 2 * r)))
+        self.row = aligned_empty((_padded(width + 2 * r),))  # a response row
         self.bias = np.zeros(1, dtype=np.float32)  # read by each strip's first step
-        self.pool = _Pool((self.strip + 2 * (r + rk), width + 2 * (r + rk)))
+        # Room for the placement of filter2d below: up to a cache line's shift.
+        self.pool = _Pool((self.strip + 2 * (r + rk), _padded(width + 2 * (r + rk)) + _LINE))
         self.calls: list[_Call] = []
         self.out_args: list[list] = []  # kernel argument lists; item -5 is out
         for top in range(0, height, self.strip):
@@ -99,8 +105,13 @@ class Workspace:
             uses[name] = uses.get(name, 0) + 1
         values: dict[object, tuple[np.ndarray, np.ndarray]] = {}  # key: (view, buffer)
 
-        def filter2d(src: np.ndarray, kernel: np.ndarray, buf: np.ndarray) -> np.ndarray:
-            dst = buf[: src.shape[0], : src.shape[1]]
+        def filter2d(
+            src: np.ndarray, kernel: np.ndarray, buf: np.ndarray, lead: int = 0
+        ) -> np.ndarray:
+            """``src`` filtered into ``buf``, placed so that its column ``lead`` starts a
+            cache line (the window steps read the rows from there)."""
+            start = -lead % _LINE
+            dst = buf[: src.shape[0], start : start + src.shape[1]]
             calls.append((cv2.filter2D, (src, cv2.CV_32F, kernel), {"dst": dst}))
             return dst
 
@@ -123,7 +134,7 @@ class Workspace:
                 if axis == "row":
                     m = max(len(t.col) // 2 for t in users)  # rows the column passes read
                     src = plane[y0 - m : y0 + hr + m, rk - k : rk + wc + k]
-                    view = filter2d(src, kernel_1d(vector, "row"), buf)[:, k : k + wc]
+                    view = filter2d(src, kernel_1d(vector, "row"), buf, k)[:, k : k + wc]
                 else:
                     m = max(len(t.row) // 2 for t in users)
                     src = plane[y0 - k : y0 + hr + k, rk - m : rk + wc + m]
@@ -150,7 +161,7 @@ class Workspace:
                 src, factor, axis = second_pass(term, inter)
                 k = len(factor) // 2
                 buf = pool.take()
-                view = filter2d(src, kernel_1d(factor, axis), buf)
+                view = filter2d(src, kernel_1d(factor, axis), buf, k if axis == "row" else 0)
                 view = view[k : k + hr] if axis == "col" else view[:, k : k + wc]
                 values[term] = (view, buf)
                 release(name)
@@ -163,7 +174,7 @@ class Workspace:
                 src = self.planes[channel][y0 - kv : y0 + hr + kv, rk - kh : rk + wc + kh]
                 buf = pool.take()
                 kernel = np.ascontiguousarray(resp, dtype=np.float32)
-                return filter2d(src, kernel, buf)[kv : kv + hr, kh : kh + wc], buf
+                return filter2d(src, kernel, buf, kh)[kv : kv + hr, kh : kh + wc], buf
             maps = [term_value(t) for _, t in resp]
             if len(resp) == 1:
                 term = resp[0][1]
@@ -268,12 +279,29 @@ class Workspace:
                 args[-5] = None  # hold no reference to the caller's map
 
 
+_LINE = 16  # float32 a cache line (64 bytes, one 512-bit vector)
+
+
+def _padded(n: int) -> int:
+    """``n`` float32 rounded up to whole cache lines."""
+    return -(-n // _LINE) * _LINE
+
+
+def aligned_empty(shape: tuple[int, ...]) -> np.ndarray:
+    """An uninitialised C-contiguous float32 array starting on a cache line."""
+    n = int(np.prod(shape))
+    raw = np.empty(n + _LINE, dtype=np.float32)
+    start = -raw.ctypes.data // 4 % _LINE
+    return raw[start : start + n].reshape(shape)
+
+
 def _located(view: np.ndarray, pool: _Pool) -> tuple[np.ndarray, int, int]:
     """``(buffer, row, column)``: the pool buffer holding ``view`` and where the view starts."""
-    buffer = view.base if view.base is not None else view
-    assert any(buffer is b for b in pool.buffers), "a response outside the pool"
-    offset = (view.__array_interface__["data"][0] - buffer.__array_interface__["data"][0]) // 4
-    return buffer, *divmod(offset, buffer.shape[1])
+    for buffer in pool.buffers:
+        offset = (view.ctypes.data - buffer.ctypes.data) // 4
+        if 0 <= offset < buffer.size:
+            return buffer, *divmod(offset, buffer.shape[1])
+    raise AssertionError("a response outside the pool")
 
 
 _local = threading.local()  # one workspace cache per thread: buffers are not shareable
