@@ -107,16 +107,53 @@ def _pass_row(a, ar, ac, mode, taps, n, j, tmp, width):
 
 
 @njit(inline="always", **_JIT)
-def _energy_row(kind, ra, rb, ring, slot, width):
-    """Energy row of the step into ``ring[:, slot]`` from its response row(s)."""
+def _energy(square, v):
+    return v * v if square else abs(v)
+
+
+@njit(inline="always", **_JIT)
+def _single_energy_row(square, a, ar, ac, mode, taps, n, j, e0, tmp, width):
+    """Energy row ``j`` of a one-response step into ``e0``; an in-step pass of 3, 5 or 7
+    taps is fused with the energy (no response row is stored)."""
+    t0, t1, t2, t3, t4, t5, t6 = taps[0], taps[1], taps[2], taps[3], taps[4], taps[5], taps[6]
+    if mode == COLUMNS and n == 3:
+        r0, r1 = a[ar + j, ac : ac + width], a[ar + j + 1, ac : ac + width]
+        r2 = a[ar + j + 2, ac : ac + width]
+        for x in range(width):
+            e0[x] = _energy(square, t0 * r0[x] + t1 * r1[x] + t2 * r2[x])
+    elif mode == COLUMNS and n == 5:
+        r0, r1 = a[ar + j, ac : ac + width], a[ar + j + 1, ac : ac + width]
+        r2, r3 = a[ar + j + 2, ac : ac + width], a[ar + j + 3, ac : ac + width]
+        r4 = a[ar + j + 4, ac : ac + width]
+        for x in range(width):
+            v = t0 * r0[x] + t1 * r1[x] + t2 * r2[x] + t3 * r3[x] + t4 * r4[x]
+            e0[x] = _energy(square, v)
+    elif mode == ROWS and n == 3:
+        r = a[ar + j, ac : ac + width + 2]
+        for x in range(width):
+            e0[x] = _energy(square, t0 * r[x] + t1 * r[x + 1] + t2 * r[x + 2])
+    elif mode == ROWS and n == 5:
+        r = a[ar + j, ac : ac + width + 4]
+        for x in range(width):
+            v = t0 * r[x] + t1 * r[x + 1] + t2 * r[x + 2] + t3 * r[x + 3] + t4 * r[x + 4]
+            e0[x] = _energy(square, v)
+    elif mode == ROWS and n == 7:
+        r = a[ar + j, ac : ac + width + 6]
+        for x in range(width):
+            v = (t0 * r[x] + t1 * r[x + 1] + t2 * r[x + 2] + t3 * r[x + 3] + t4 * r[x + 4]
+                 + t5 * r[x + 5] + t6 * r[x + 6])  # fmt: skip
+            e0[x] = _energy(square, v)
+    else:
+        r = _pass_row(a, ar, ac, mode, taps, n, j, tmp, width)
+        for x in range(width):
+            e0[x] = _energy(square, r[x])
+
+
+@njit(inline="always", **_JIT)
+def _pair_energy_row(square, ra, rb, ring, slot, width):
+    """Energy rows of a mirror pair into ``ring[:, slot]`` from its parts' rows."""
     e0, e1 = ring[0, slot], ring[1, slot]
-    if kind == SQUARE:
-        for x in range(width):
-            e0[x] = ra[x] * ra[x]
-    elif kind == ABS:
-        for x in range(width):
-            e0[x] = abs(ra[x])
-    elif kind == PAIR_SQUARE:  # T_a (S + A)^2 + T_b (S - A)^2 = (T_a + T_b)(S^2 + A^2) + ...
+    if square:  # T_a (S + A)^2 + T_b (S - A)^2 = (T_a + T_b)(S^2 + A^2) + ...
         for x in range(width):
             e0[x] = ra[x] * ra[x] + rb[x] * rb[x]
             e1[x] = ra[x] * rb[x]
@@ -192,13 +229,17 @@ def window_step(kind, a, ar, ac, mode, taps, n, b, br, bc, kernels, ring, h, tmp
     w = kernels.shape[1]
     width = out.shape[1]
     ewidth = width + w - 1
+    square = kind == SQUARE or kind == PAIR_SQUARE
     pair = kind >= PAIR_SQUARE
     if init:
         out[top : top + rows] = bias[0]
     for y in range(-(w - 1), rows):
         j = y + w - 1  # energy row
-        ra = _pass_row(a, ar, ac, mode, taps, n, j, tmp, ewidth)
-        _energy_row(kind, ra, b[br + j, bc : bc + ewidth], ring, j % w, ewidth)
+        if pair:
+            ra, rb = a[ar + j, ac : ac + ewidth], b[br + j, bc : bc + ewidth]
+            _pair_energy_row(square, ra, rb, ring, j % w, ewidth)
+        else:
+            _single_energy_row(square, a, ar, ac, mode, taps, n, j, ring[0, j % w], tmp, ewidth)
         if y < 0:
             continue
         yo = top + y
