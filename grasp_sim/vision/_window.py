@@ -265,3 +265,17 @@ def window_step(kind, a, ar, ac, mode, taps, n, b, br, bc, kernels, ring, h, tmp
                         c = kernels[e, i, t]
                         for x in range(width):
                             out[yo, x] += c * ring[e, slot, x + t]
+
+
+@njit(**_JIT)
+def line_pass(src, sr, sc, mode, taps, n, dst, dr, dc, rows, cols):
+    """A 1-D correlation over the valid region: ``dst[dr + y, dc + x] = sum_t taps[t]
+    src[sr + y + t, sc + x]`` (mode COLUMNS) or ``src[sr + y, sc + x + t]`` (ROWS), for
+    ``y < rows, x < cols``.
+
+    Why not cv2.filter2D: with a 1-D kernel OpenCV runs its general 2-D filter engine over
+    the whole view, borders included. Measured on 104 x 644 floats, warm: 5 taps along rows
+    19.4 -> 12.0 us, along columns 17.6 -> 15.3 us; the ``full`` map 6.99 -> 6.65 ms (minima).
+    """
+    for y in range(rows):
+        _pass_row(src, sr, sc, mode, taps, n, y, dst[dr + y, dc : dc + cols], cols)

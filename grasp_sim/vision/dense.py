@@ -7,7 +7,8 @@ computed at low resolution and read at (v >> l, u >> l).
 
 Speed (numbers: ``grasp-sim bench classify``):
 
-* the filter responses are OpenCV 1-D and 2-D passes, as few as possible (``passes``);
+* the filter responses are 1-D passes (compiled, ``_window.line_pass``) and OpenCV 2-D
+  passes, as few as possible (``passes``);
 * with squared energy a mirror pair needs only S^2 + A^2 and S A (``passes``);
 * energies and window correlations are one compiled step a filter or pair (``_window``):
   the energies never become maps, and a separable response that no other filter shares

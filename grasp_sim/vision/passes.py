@@ -1,7 +1,7 @@
-"""The filter responses of a feature set as OpenCV passes, fewest passes first.
+"""The filter responses of a feature set as 1-D and 2-D passes, fewest passes first.
 
-OpenCV's cost is mostly per pass, not per tap (one 5-tap 1-D pass costs a third of a 5x5
-pass, and cv2.sepFilter2D costs 1.5 times two 1-D cv2.filter2D passes), so:
+A pass costs mostly per pass, not per tap (one 5-tap 1-D pass costs a third of a 5x5
+cv2.filter2D pass, and cv2.sepFilter2D costs 1.5 times two 1-D passes), so:
 
 * every separable response is two 1-D passes, and responses whose row (or column) factors
   are equal up to scale share the first pass (Laws' 9 masks need 3 + 9 passes, the Sobel
@@ -152,7 +152,7 @@ def first_passes(steps) -> dict[Term, tuple[str, tuple, float, np.ndarray]]:
 
 
 def kernel_1d(vector: np.ndarray, axis: str) -> np.ndarray:
-    """A 1-D kernel for cv2.filter2D along ``axis`` ("row": 1 x n, "col": n x 1), float32."""
+    """A 1-D kernel along ``axis`` ("row": 1 x n, "col": n x 1), float32."""
     shape = (1, -1) if axis == "row" else (-1, 1)
     return np.ascontiguousarray(np.asarray(vector, dtype=np.float32).reshape(shape))
 

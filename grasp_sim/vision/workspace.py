@@ -104,15 +104,28 @@ class Workspace:
             name = self.first[term][:2] + (term.plane,)
             uses[name] = uses.get(name, 0) + 1
         values: dict[object, tuple[np.ndarray, np.ndarray]] = {}  # key: (view, buffer)
+        from grasp_sim.vision import _window  # numba: imported on first use (0.3 s)
 
         def filter2d(
             src: np.ndarray, kernel: np.ndarray, buf: np.ndarray, lead: int = 0
         ) -> np.ndarray:
             """``src`` filtered into ``buf``, placed so that its column ``lead`` starts a
-            cache line (the window steps read the rows from there)."""
+            cache line (the window steps read the rows from there). A 1-D kernel gives only
+            the valid region (the margins the callers cut off stay unwritten)."""
             start = -lead % _LINE
             dst = buf[: src.shape[0], start : start + src.shape[1]]
-            calls.append((cv2.filter2D, (src, cv2.CV_32F, kernel), {"dst": dst}))
+            if min(kernel.shape) > 1:
+                calls.append((cv2.filter2D, (src, cv2.CV_32F, kernel), {"dst": dst}))
+                return dst
+            n, k = max(kernel.shape), max(kernel.shape) // 2
+            taps = _taps(kernel.ravel())
+            if kernel.shape[0] == 1:  # along rows
+                mode, rows, cols, dr, dc = _window.ROWS, src.shape[0], src.shape[1] - 2 * k, 0, k
+            else:
+                mode, rows, cols, dr, dc = _window.COLUMNS, src.shape[0] - 2 * k, src.shape[1], k, 0
+            located = _located(src, [*self.planes.values(), *pool.buffers])
+            args = (*located, mode, taps, n, buf, dr, start + dc, rows, cols)
+            calls.append((_window.line_pass, args, {}))
             return dst
 
         def release(key: object) -> None:
@@ -200,8 +213,6 @@ class Workspace:
                     release(t)
             return dst, buf
 
-        from grasp_sim.vision import _window  # numba: imported on first use (0.3 s)
-
         kinds = (
             (_window.SQUARE, _window.PAIR_SQUARE)
             if self.energy is Energy.SQUARED
@@ -214,19 +225,18 @@ class Workspace:
                 # One separable response used nowhere else: the step does its second pass.
                 inter, name = first_pass(term)
                 a, factor, axis = second_pass(term, inter)
-                taps = np.zeros(8, dtype=np.float32)
-                taps[: len(factor)] = factor
+                taps = _taps(factor)
                 second = (_window.COLUMNS if axis == "col" else _window.ROWS, taps, len(factor))
                 (b, bbuf), abuf = (a, None), None
             else:
                 maps = [response(resp, channel) for resp in resps]
                 (a, abuf), (b, bbuf) = maps[0], maps[-1]
-                second = (_window.READY, np.zeros(8, dtype=np.float32), 1)
+                second = (_window.READY, _taps(np.ones(1)), 1)
             args = [
                 kinds[len(indices) - 1],
-                *_located(a, pool),
+                *_located(a, pool.buffers),
                 *second,
-                *_located(b, pool),
+                *_located(b, pool.buffers),
                 self.step_kernels[i],
                 self.ring,
                 self.columns,
@@ -295,13 +305,21 @@ def aligned_empty(shape: tuple[int, ...]) -> np.ndarray:
     return raw[start : start + n].reshape(shape)
 
 
-def _located(view: np.ndarray, pool: _Pool) -> tuple[np.ndarray, int, int]:
-    """``(buffer, row, column)``: the pool buffer holding ``view`` and where the view starts."""
-    for buffer in pool.buffers:
+def _taps(vector: np.ndarray) -> np.ndarray:
+    """A 1-D pass's taps for the compiled kernels: float32, zero-padded to at least 8 (the
+    unrolled 3-, 5- and 7-tap loops read the first 7)."""
+    taps = np.zeros(max(8, len(vector)), dtype=np.float32)
+    taps[: len(vector)] = vector
+    return taps
+
+
+def _located(view: np.ndarray, buffers: list[np.ndarray]) -> tuple[np.ndarray, int, int]:
+    """``(buffer, row, column)``: the buffer holding ``view`` and where the view starts."""
+    for buffer in buffers:
         offset = (view.ctypes.data - buffer.ctypes.data) // 4
         if 0 <= offset < buffer.size:
             return buffer, *divmod(offset, buffer.shape[1])
-    raise AssertionError("a response outside the pool")
+    raise AssertionError("a view outside the workspace's buffers")
 
 
 _local = threading.local()  # one workspace cache per thread: buffers are not shareable
