@@ -275,26 +275,30 @@ def test_window_step_rows_start_on_cache_lines(name, width):
     assert aligned_empty((480, width)).ctypes.data % 64 == 0
 
 
-@pytest.mark.parametrize("n", [3, 5, 7, 9])
-@pytest.mark.parametrize("axis", ["row", "col"])
-def test_line_pass_matches_opencv_on_the_valid_region(n, axis):
-    """The compiled 1-D pass equals cv2.filter2D wherever the kernel stays inside the source."""
+@pytest.mark.parametrize(
+    "shape", [(1, 3), (1, 5), (1, 7), (1, 9), (3, 1), (5, 1), (7, 1), (9, 1), (3, 3), (3, 5),
+              (5, 3), (5, 5), (7, 3), (3, 7)],
+)  # fmt: skip
+def test_compiled_passes_match_opencv_on_the_valid_region(shape):
+    """The dense path's 1-D and 2-D passes equal cv2.filter2D wherever the kernel stays
+    inside the source, and write nothing outside that region."""
     from grasp_sim.vision import _window
 
-    rng = np.random.default_rng(n)
+    rng = np.random.default_rng(sum(shape))
     src = rng.random((23, 41), dtype=np.float32)
-    taps = np.zeros(9, dtype=np.float32)
-    taps[:n] = rng.normal(size=n)
-    shape, k = ((1, n) if axis == "row" else (n, 1)), n // 2
-    reference = cv2.filter2D(src, cv2.CV_32F, taps[:n].reshape(shape))
-    dst = np.full_like(src, np.nan)
-    if axis == "row":
-        _window.line_pass(src, 0, 0, _window.ROWS, taps, n, dst, 0, k, 23, 41 - 2 * k)
-        valid = (slice(None), slice(k, 41 - k))
+    kernel = rng.normal(size=shape).astype(np.float32)
+    reference = cv2.filter2D(src, cv2.CV_32F, kernel)
+    (kv, kh), dst = (shape[0] // 2, shape[1] // 2), np.full_like(src, np.nan)
+    place = (dst, kv, kh, 23 - 2 * kv, 41 - 2 * kh)
+    if min(shape) > 1:
+        _window.plane_pass(src, 0, 0, kernel, *place)
     else:
-        _window.line_pass(src, 0, 0, _window.COLUMNS, taps, n, dst, k, 0, 23 - 2 * k, 41)
-        valid = (slice(k, 23 - k), slice(None))
+        taps = np.zeros(9, dtype=np.float32)
+        taps[: kernel.size] = kernel.ravel()
+        mode = _window.ROWS if shape[0] == 1 else _window.COLUMNS
+        _window.line_pass(src, 0, 0, mode, taps, kernel.size, *place)
+    valid = (slice(kv, 23 - kv), slice(kh, 41 - kh))
     np.testing.assert_allclose(dst[valid], reference[valid], rtol=1e-5, atol=1e-6)
     outside = np.ones(src.shape, dtype=bool)
     outside[valid] = False
-    assert np.isnan(dst[outside]).all()  # nothing written past the valid region
+    assert np.isnan(dst[outside]).all()

@@ -106,26 +106,25 @@ class Workspace:
         values: dict[object, tuple[np.ndarray, np.ndarray]] = {}  # key: (view, buffer)
         from grasp_sim.vision import _window  # numba: imported on first use (0.3 s)
 
-        def filter2d(
+        def correlate(
             src: np.ndarray, kernel: np.ndarray, buf: np.ndarray, lead: int = 0
         ) -> np.ndarray:
-            """``src`` filtered into ``buf``, placed so that its column ``lead`` starts a
-            cache line (the window steps read the rows from there). A 1-D kernel gives only
-            the valid region (the margins the callers cut off stay unwritten)."""
+            """``src`` correlated with ``kernel`` into ``buf`` (compiled passes, see
+            ``_window.line_pass``), placed so that its column ``lead`` starts a cache line
+            (the window steps read the rows from there). Only the valid region is written;
+            the margins the callers cut off are left as they are."""
             start = -lead % _LINE
             dst = buf[: src.shape[0], start : start + src.shape[1]]
-            if min(kernel.shape) > 1:
-                calls.append((cv2.filter2D, (src, cv2.CV_32F, kernel), {"dst": dst}))
-                return dst
-            n, k = max(kernel.shape), max(kernel.shape) // 2
-            taps = _taps(kernel.ravel())
-            if kernel.shape[0] == 1:  # along rows
-                mode, rows, cols, dr, dc = _window.ROWS, src.shape[0], src.shape[1] - 2 * k, 0, k
-            else:
-                mode, rows, cols, dr, dc = _window.COLUMNS, src.shape[0] - 2 * k, src.shape[1], k, 0
+            kv, kh = kernel.shape[0] // 2, kernel.shape[1] // 2
+            rows, cols = src.shape[0] - 2 * kv, src.shape[1] - 2 * kh
             located = _located(src, [*self.planes.values(), *pool.buffers])
-            args = (*located, mode, taps, n, buf, dr, start + dc, rows, cols)
-            calls.append((_window.line_pass, args, {}))
+            place = (buf, kv, start + kh, rows, cols)
+            if min(kernel.shape) > 1:
+                calls.append((_window.plane_pass, (*located, kernel, *place), {}))
+            else:
+                mode = _window.ROWS if kernel.shape[0] == 1 else _window.COLUMNS
+                taps = (_taps(kernel.ravel()), kernel.size)
+                calls.append((_window.line_pass, (*located, mode, *taps, *place), {}))
             return dst
 
         def release(key: object) -> None:
@@ -147,11 +146,11 @@ class Workspace:
                 if axis == "row":
                     m = max(len(t.col) // 2 for t in users)  # rows the column passes read
                     src = plane[y0 - m : y0 + hr + m, rk - k : rk + wc + k]
-                    view = filter2d(src, kernel_1d(vector, "row"), buf, k)[:, k : k + wc]
+                    view = correlate(src, kernel_1d(vector, "row"), buf, k)[:, k : k + wc]
                 else:
                     m = max(len(t.row) // 2 for t in users)
                     src = plane[y0 - k : y0 + hr + k, rk - m : rk + wc + m]
-                    view = filter2d(src, kernel_1d(vector, "col"), buf)[k : k + hr]
+                    view = correlate(src, kernel_1d(vector, "col"), buf)[k : k + hr]
                 values[name] = (view, buf)
             return values[name][0], name
 
@@ -174,7 +173,7 @@ class Workspace:
                 src, factor, axis = second_pass(term, inter)
                 k = len(factor) // 2
                 buf = pool.take()
-                view = filter2d(src, kernel_1d(factor, axis), buf, k if axis == "row" else 0)
+                view = correlate(src, kernel_1d(factor, axis), buf, k if axis == "row" else 0)
                 view = view[k : k + hr] if axis == "col" else view[:, k : k + wc]
                 values[term] = (view, buf)
                 release(name)
@@ -187,7 +186,7 @@ class Workspace:
                 src = self.planes[channel][y0 - kv : y0 + hr + kv, rk - kh : rk + wc + kh]
                 buf = pool.take()
                 kernel = np.ascontiguousarray(resp, dtype=np.float32)
-                return filter2d(src, kernel, buf, kh)[kv : kv + hr, kh : kh + wc], buf
+                return correlate(src, kernel, buf, kh)[kv : kv + hr, kh : kh + wc], buf
             maps = [term_value(t) for _, t in resp]
             if len(resp) == 1:
                 term = resp[0][1]
