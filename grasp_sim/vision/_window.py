@@ -57,11 +57,9 @@ _JIT = {
 
 @njit(**_JIT)  # not inlined: one copy of its loops serves every caller (compile time)
 def _pass_row(a, ar, ac, mode, taps, n, j, tmp, width):
-    """Response row ``j`` of ``a``: the map's own row (mode READY), or the second pass of a
-    separable response over its first-pass map, along columns (COLUMNS) or rows (ROWS),
-    computed into ``tmp``."""
-    if mode == READY:
-        return a[ar + j, ac : ac + width]
+    """Row ``j`` of a 1-D pass over ``a`` (float32 or uint8) along columns (mode COLUMNS) or
+    rows (ROWS), computed into ``tmp`` (float32): the second pass of a separable response
+    over its first-pass map, or a first pass."""
     if mode == COLUMNS:
         r0 = a[ar + j, ac : ac + width]
         if n == 3:
@@ -151,7 +149,11 @@ def _single_energy_row(square, a, ar, ac, mode, taps, n, j, e0, tmp, width):
                  + t5 * r[x + 5] + t6 * r[x + 6])  # fmt: skip
             e0[x] = _energy(square, v)
     else:
-        r = _pass_row(a, ar, ac, mode, taps, n, j, tmp, width)
+        r = (
+            a[ar + j, ac : ac + width]
+            if mode == READY
+            else _pass_row(a, ar, ac, mode, taps, n, j, tmp, width)
+        )
         for x in range(width):
             e0[x] = _energy(square, r[x])
 

@@ -67,9 +67,10 @@ class Workspace:
         n_strips = -(-height * (width + 2 * r) // _STRIP_PIXELS)  # equal strips, ceil
         self.strip = -(-height // max(1, n_strips))
         n_channels = 3 if fs.uses_color else 1
-        self.ext8 = np.empty((height + 2 * pad, width + 2 * pad), dtype=np.uint8)
+        # The extended 8-bit channels; the passes that read them fold the scaling to [0, 1]
+        # into their taps (no float copy of the image is made).
         self.planes = {
-            name: np.empty((height + 2 * pad, width + 2 * pad), dtype=np.float32)
+            name: np.empty((height + 2 * pad, width + 2 * pad), dtype=np.uint8)
             for name in ("Y", "Cb", "Cr")[:n_channels]
         }
         self.steps = energy_steps(fs)
@@ -118,6 +119,8 @@ class Workspace:
             kv, kh = kernel.shape[0] // 2, kernel.shape[1] // 2
             rows, cols = src.shape[0] - 2 * kv, src.shape[1] - 2 * kh
             located = _located(src, [*self.planes.values(), *pool.buffers])
+            if located[0].dtype == np.uint8:  # an 8-bit plane: its values / 255
+                kernel = (kernel / np.float32(255.0)).astype(np.float32)
             place = (buf, kv, start + kh, rows, cols)
             if min(kernel.shape) > 1:
                 calls.append((_window.plane_pass, (*located, kernel, *place), {}))
@@ -256,13 +259,11 @@ class Workspace:
         assert not values and len(pool.free) == len(pool.buffers), "plan leaked a buffer"
 
     def extend(self, channels: np.ndarray) -> None:
-        """Fills the extended [0, 1] planes from the 8-bit channels (H, W, C)."""
+        """Fills the extended 8-bit planes from the channels (H, W, C)."""
         pad = self.fs.pad
         for index, plane in enumerate(self.planes.values()):
             channel = np.ascontiguousarray(channels[..., index])
-            cv2.copyMakeBorder(channel, pad, pad, pad, pad, cv2.BORDER_REFLECT_101, dst=self.ext8)
-            # As image.to_unit (same float32 values), in half its time.
-            cv2.multiply(self.ext8, 1.0, dst=plane, scale=1.0 / 255.0, dtype=cv2.CV_32F)
+            cv2.copyMakeBorder(channel, pad, pad, pad, pad, cv2.BORDER_REFLECT_101, dst=plane)
 
     def window_logits(
         self, out: np.ndarray, channels: np.ndarray, kernels: np.ndarray, bias: float
@@ -315,7 +316,7 @@ def _taps(vector: np.ndarray) -> np.ndarray:
 def _located(view: np.ndarray, buffers: list[np.ndarray]) -> tuple[np.ndarray, int, int]:
     """``(buffer, row, column)``: the buffer holding ``view`` and where the view starts."""
     for buffer in buffers:
-        offset = (view.ctypes.data - buffer.ctypes.data) // 4
+        offset = (view.ctypes.data - buffer.ctypes.data) // buffer.itemsize
         if 0 <= offset < buffer.size:
             return buffer, *divmod(offset, buffer.shape[1])
     raise AssertionError("a view outside the workspace's buffers")
