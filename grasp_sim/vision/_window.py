@@ -59,29 +59,30 @@ _JIT = {
 def _pass_row(a, ar, ac, mode, taps, n, j, tmp, width):
     """Row ``j`` of a 1-D pass over ``a`` (float32 or uint8) along columns (mode COLUMNS) or
     rows (ROWS), computed into ``tmp`` (float32): the second pass of a separable response
-    over its first-pass map, or a first pass."""
+    over its first-pass map, or a first pass. ``taps`` has at least 7 entries."""
+    t0, t1, t2, t3, t4, t5, t6 = taps[0], taps[1], taps[2], taps[3], taps[4], taps[5], taps[6]
     if mode == COLUMNS:
         r0 = a[ar + j, ac : ac + width]
         if n == 3:
             r1, r2 = a[ar + j + 1, ac : ac + width], a[ar + j + 2, ac : ac + width]
             for x in range(width):
-                tmp[x] = taps[0] * r0[x] + taps[1] * r1[x] + taps[2] * r2[x]
+                tmp[x] = t0 * r0[x] + t1 * r1[x] + t2 * r2[x]
         elif n == 5:
             r1, r2 = a[ar + j + 1, ac : ac + width], a[ar + j + 2, ac : ac + width]
             r3, r4 = a[ar + j + 3, ac : ac + width], a[ar + j + 4, ac : ac + width]
             for x in range(width):
-                tmp[x] = (taps[0] * r0[x] + taps[1] * r1[x] + taps[2] * r2[x] + taps[3] * r3[x]
-                          + taps[4] * r4[x])  # fmt: skip
+                tmp[x] = (t0 * r0[x] + t1 * r1[x] + t2 * r2[x] + t3 * r3[x]
+                          + t4 * r4[x])  # fmt: skip
         elif n == 7:
             r1, r2 = a[ar + j + 1, ac : ac + width], a[ar + j + 2, ac : ac + width]
             r3, r4 = a[ar + j + 3, ac : ac + width], a[ar + j + 4, ac : ac + width]
             r5, r6 = a[ar + j + 5, ac : ac + width], a[ar + j + 6, ac : ac + width]
             for x in range(width):
-                tmp[x] = (taps[0] * r0[x] + taps[1] * r1[x] + taps[2] * r2[x] + taps[3] * r3[x]
-                          + taps[4] * r4[x] + taps[5] * r5[x] + taps[6] * r6[x])  # fmt: skip
+                tmp[x] = (t0 * r0[x] + t1 * r1[x] + t2 * r2[x] + t3 * r3[x]
+                          + t4 * r4[x] + t5 * r5[x] + t6 * r6[x])  # fmt: skip
         else:
             for x in range(width):
-                tmp[x] = taps[0] * r0[x]
+                tmp[x] = t0 * r0[x]
             for i in range(1, n):
                 r = a[ar + j + i, ac : ac + width]
                 c = taps[i]
@@ -91,19 +92,19 @@ def _pass_row(a, ar, ac, mode, taps, n, j, tmp, width):
         r = a[ar + j, ac : ac + width + n - 1]
         if n == 3:
             for x in range(width):
-                tmp[x] = taps[0] * r[x] + taps[1] * r[x + 1] + taps[2] * r[x + 2]
+                tmp[x] = t0 * r[x] + t1 * r[x + 1] + t2 * r[x + 2]
         elif n == 5:
             for x in range(width):
-                tmp[x] = (taps[0] * r[x] + taps[1] * r[x + 1] + taps[2] * r[x + 2]
-                          + taps[3] * r[x + 3] + taps[4] * r[x + 4])  # fmt: skip
+                tmp[x] = (t0 * r[x] + t1 * r[x + 1] + t2 * r[x + 2]
+                          + t3 * r[x + 3] + t4 * r[x + 4])  # fmt: skip
         elif n == 7:
             for x in range(width):
-                tmp[x] = (taps[0] * r[x] + taps[1] * r[x + 1] + taps[2] * r[x + 2]
-                          + taps[3] * r[x + 3] + taps[4] * r[x + 4] + taps[5] * r[x + 5]
-                          + taps[6] * r[x + 6])  # fmt: skip
+                tmp[x] = (t0 * r[x] + t1 * r[x + 1] + t2 * r[x + 2]
+                          + t3 * r[x + 3] + t4 * r[x + 4] + t5 * r[x + 5]
+                          + t6 * r[x + 6])  # fmt: skip
         else:
             for x in range(width):
-                tmp[x] = taps[0] * r[x]
+                tmp[x] = t0 * r[x]
             for t in range(1, n):
                 c = taps[t]
                 for x in range(width):
@@ -336,8 +337,8 @@ def plane_pass(src, sr, sc, kernel, dst, dr, dc, rows, cols):
         return
     for y in range(rows):
         d = dst[dr + y, dc : dc + cols]
-        _pass_row(src, sr + y, sc, ROWS, kernel[0], kw, 0, d, cols)
-        for i in range(1, kh):
+        d[:] = 0.0
+        for i in range(kh):
             r = src[sr + y + i, sc : sc + cols + kw - 1]
             c = kernel[i]
             for t in range(kw):
