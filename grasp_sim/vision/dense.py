@@ -7,26 +7,33 @@ computed at low resolution and read at (v >> l, u >> l).
 
 Speed (numbers: ``grasp-sim bench classify``):
 
-* the filter responses are 1-D passes (compiled, ``_window.line_pass``) and OpenCV 2-D
-  passes, as few as possible (``passes``);
+* the filter responses are compiled 1-D and 2-D passes over the valid region only
+  (``_window.line_pass``, ``plane_pass``), as few as possible (``passes``), reading the
+  8-bit channels with the scaling to [0, 1] folded into their taps;
 * with squared energy a mirror pair needs only S^2 + A^2 and S A (``passes``);
 * energies and window correlations are one compiled step a filter or pair (``_window``):
   the energies never become maps, and a separable response that no other filter shares
-  gets its second 1-D pass inside the step, so it never becomes a map either;
+  gets its second 1-D pass inside the step, fused with its energy, so it never becomes a
+  map either;
+* every row a step sweeps starts on a cache line (``workspace``);
 * the image is swept in strips of rows so a strip's buffers stay in cache, and every call of
   the strip loop (its views, kernels and buffers) is planned once per feature set and image
   size, so a map is a flat list of calls (``workspace``).
 
-Measured (``full``, 640x480, one thread, per-call minima, 8.2 ms in all): the window steps
-are about 70% (column sums 2.8 ms at ~60 G multiply-adds/s, the per-step combine 1.0 ms,
-energies and 13 in-step second passes 1.5 ms), the OpenCV passes 22%, the extended planes and
-Python calls 8%. Without the in-step second passes the map takes 1.1x as long, with OpenCV
-correlations instead of the compiled step (an energy map, a cv2.filter2D and a cv2.accumulate
-a filter) 1.4x. Tried and slower: cv2.dnn convolutions (20 -> 1 and depthwise), a BLAS product
-over offsets, the FFT, uint8 input to the first passes, a 25-tap direct loop in place of the
-column sums, one step for two filters (one combine for both), and one sweep down the image
-doing every filter a row (all 20 filters' rings outgrow L1, and each energy row is then read
-5 times from L2: 9.0 ms against 8.8).
+Measured (``full``, 640x480, one thread, per-call minima, 6.6 ms in all): the window steps
+are 65% (4.3 ms), the passes 27% (1.8 ms), the extended channels, sums of terms and Python
+calls the rest. A step's output row costs about 400 ns warm: column sums 200 ns (25
+multiply-adds a pixel at about 70 G/s, the vector FMA peak of this core), the combine 95 ns
+(four of its five loads are shifted by 1-4 floats), the energy 35 ns. Without the in-step
+second passes the map takes 1.1x as long, with OpenCV correlations instead of the compiled
+step (an energy map, a cv2.filter2D and a cv2.accumulate a filter) 1.4x. Tried and slower or
+no faster: cv2.dnn convolutions (20 -> 1 and depthwise), a BLAS product over offsets, the
+FFT, uint8 input to OpenCV's passes, a 25-tap direct loop in place of the column sums, one
+step for two filters sharing one combine (85.8 us a strip against 84.3 for two steps: two
+rings, the columns and both responses outgrow L1), column sums and combine in blocks of
+64-256 pixels, column tiles of the strip, LLVM "noalias" on the kernel arguments, and one
+sweep down the image doing every filter a row (all 20 filters' rings outgrow L1: 9.0 ms
+against 8.8).
 """
 
 from __future__ import annotations

@@ -56,7 +56,7 @@ class Workspace:
     (``passes.kernel_sources``).
 
     Every row a window step sweeps starts on a 64-byte cache line (buffers aligned, row
-    strides padded, OpenCV outputs placed so): a 512-bit load across two lines costs two, and
+    strides padded, pass outputs placed so): a 512-bit load across two lines costs two, and
     with 644-float rows three rows in four straddled. Measured, ``full`` 640x480, alternating
     processes, 16 rounds: minima 8.03 -> 7.38 ms, hyp12 2.37 -> 2.09 ms; maps bit-identical.
     """
@@ -82,7 +82,7 @@ class Workspace:
         self.columns = aligned_empty((w, _padded(width + 2 * r)))
         self.row = aligned_empty((_padded(width + 2 * r),))  # a response row
         self.bias = np.zeros(1, dtype=np.float32)  # read by each strip's first step
-        # Room for the placement of filter2d below: up to a cache line's shift.
+        # Room for the placement of correlate's outputs below: up to a cache line's shift.
         self.pool = _Pool((self.strip + 2 * (r + rk), _padded(width + 2 * (r + rk)) + _LINE))
         self.calls: list[_Call] = []
         self.out_args: list[list] = []  # kernel argument lists; item -5 is out
