@@ -1,4 +1,6 @@
-"""Compiled kernels of the dense path: one filter's energies and window correlation, fused.
+"""Compiled kernels of the dense path: one filter's energies and window correlation, fused
+(``window_step``), and the 1-D and 2-D passes that make the responses it reads
+(``line_pass``, ``plane_pass``).
 
 ``window_step(...)`` adds ``sum_o Theta[o] E(p + o)`` of one filter (or of one mirror
 pair of filters) into the logit rows of a strip. Each energy row is computed once into a
