@@ -302,3 +302,22 @@ def test_compiled_passes_match_opencv_on_the_valid_region(shape):
     outside = np.ones(src.shape, dtype=bool)
     outside[valid] = False
     assert np.isnan(dst[outside]).all()
+
+
+def test_workspaces_of_a_figure4_sweep_stay_cached():
+    """The 27 feature sets of Figure 4's timing sweep all keep their workspace, so a timed
+    dense map does not include building one."""
+    from grasp_sim.analysis.timing import TimingSettings
+    from grasp_sim.vision.filters import get_energy
+    from grasp_sim.vision.workspace import get_workspace
+
+    settings = TimingSettings()
+    n_sets = len(FEATURE_SETS) + len(settings.sweep_filters) * len(settings.sweep_windows)
+    sets = [get_feature_set(name) for name in FEATURE_SETS]
+    sets += [
+        dataclasses.replace(sets[1], name=f"sweep{i}", window=3 + 2 * (i % 2))
+        for i in range(n_sets - len(sets))
+    ]
+    energy = get_energy("squared")
+    first = [get_workspace(fs, 16, 20, energy) for fs in sets]
+    assert all(get_workspace(fs, 16, 20, energy) is ws for fs, ws in zip(sets, first, strict=True))

@@ -323,11 +323,14 @@ def _located(view: np.ndarray, buffers: list[np.ndarray]) -> tuple[np.ndarray, i
 
 
 _local = threading.local()  # one workspace cache per thread: buffers are not shareable
-_CACHE_SIZE = 8
+# Building a workspace costs about as much as a map (full 4.5 ms, hyp12 1.6 ms at 640x480),
+# and one holds 1.4-2.7 MB there. Figure 4's timing sweep cycles through 27 feature sets; with
+# 8 kept, every one of its dense maps paid a rebuild (full 12.4 ms where a warm map takes 7.8).
+_CACHE_SIZE = 32
 
 
 def get_workspace(fs: FeatureSet, height: int, width: int, energy: Energy) -> Workspace:
-    """This thread's workspace for a feature set, image size and energy (the last 8 kept)."""
+    """This thread's workspace for a feature set, image size and energy (the last 32 kept)."""
     cache = getattr(_local, "cache", None)
     if cache is None:
         cache = _local.cache = {}
