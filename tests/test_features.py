@@ -321,3 +321,29 @@ def test_workspaces_of_a_figure4_sweep_stay_cached():
     energy = get_energy("squared")
     first = [get_workspace(fs, 16, 20, energy) for fs in sets]
     assert all(get_workspace(fs, 16, 20, energy) is ws for fs, ws in zip(sets, first, strict=True))
+
+
+def test_the_locked_warm_up_compiles_every_signature_the_dense_path_calls():
+    """After ``ensure_compiled`` (run under a lock file, since numba's disk cache is unsafe
+    for processes compiling different signatures at once) no dense map of any set, energy
+    or size compiles another kernel signature. In a fresh process, so that no earlier test
+    has compiled one already."""
+    import subprocess
+    import sys
+
+    code = """
+import numpy as np
+from grasp_sim.vision import FEATURE_SETS, _window, dense_logit_map, get_feature_set
+_window.ensure_compiled()
+kernels = (_window.window_step, _window.line_pass, _window.plane_pass, _window._pass_row)
+before = [set(k.signatures) for k in kernels]
+for shape in [(48, 64), (13, 11)]:
+    image = np.random.default_rng(0).integers(0, 256, size=shape + (3,), dtype=np.uint8)
+    for name in FEATURE_SETS:
+        for energy in ("squared", "absolute"):
+            dense_logit_map(image, name, np.ones(get_feature_set(name).dim), 0.0, energy=energy)
+print([sorted(map(str, set(k.signatures) - b)) for k, b in zip(kernels, before)])
+"""
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() == "[[], [], [], []]"

@@ -17,8 +17,12 @@ through memory and three Python calls. Fused, the energies never leave L1.
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import llvmlite.binding as llvm
 import numba
+import numpy as np
 from numba import njit
 
 # Energy kinds of one step (see workspace.Workspace): one response R, or the symmetric and
@@ -347,3 +351,52 @@ def plane_pass(src, sr, sc, kernel, dst, dr, dc, rows, cols):
                 ct = c[t]
                 for x in range(cols):
                     d[x] += ct * r[x + t]
+
+
+_compiled = False
+
+
+def ensure_compiled() -> None:
+    """Compiles, or loads from numba's disk cache, every kernel signature the dense path
+    calls, holding an exclusive lock file while doing so (once per process).
+
+    Why the lock: numba's cache is not safe for processes that compile different signatures
+    of one function at the same time. Each picks the first free data file from the index it
+    read, so two can pick the same one; the index written last then names a file holding the
+    other signature's machine code, and a later load runs it on the wrong array types. This
+    was seen once, as heap corruption ("free(): corrupted unsorted chunks") in one of two
+    experiment workers spawned on a fresh install. With the lock, the first process compiles
+    and saves everything, and the others wait and then load it.
+    """
+    global _compiled
+    if _compiled:
+        return
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock (the race needs two processes compiling at once)
+        fcntl = None
+    path = os.path.join(tempfile.gettempdir(), f"grasp_sim-numba-{os.getuid()}.lock")
+    with open(path, "a") as lock:
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            _call_every_signature()
+        finally:
+            if fcntl is not None:
+                fcntl.flock(lock, fcntl.LOCK_UN)
+    _compiled = True
+
+
+def _call_every_signature() -> None:
+    """Calls each kernel once with tiny arrays of the types the workspace passes."""
+    f32 = np.zeros((12, 24), dtype=np.float32)
+    u8 = np.zeros((12, 24), dtype=np.uint8)
+    taps = np.zeros(8, dtype=np.float32)
+    for src in (f32, u8):
+        line_pass(src, 0, 0, ROWS, taps, 3, f32, 0, 1, 4, 4)
+    plane_pass(u8, 0, 0, np.zeros((3, 3), dtype=np.float32), f32, 1, 1, 4, 4)
+    kernels = np.zeros((2, 5, 5), dtype=np.float32)
+    ring, h, tmp = np.zeros((2, 5, 24), np.float32), np.zeros((5, 24), np.float32), taps * 0
+    out, bias = np.zeros((4, 4), dtype=np.float32), np.zeros(1, dtype=np.float32)
+    window_step(SQUARE, f32, 0, 0, READY, taps, 1, f32, 0, 0, kernels, ring, h, tmp, out, 0, 1,
+                bias, True)  # fmt: skip

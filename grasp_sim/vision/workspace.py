@@ -62,6 +62,9 @@ class Workspace:
     """
 
     def __init__(self, fs: FeatureSet, height: int, width: int, energy: Energy):
+        from grasp_sim.vision import _window  # numba: imported on first use (0.3 s)
+
+        _window.ensure_compiled()
         self.fs, self.width, self.energy = fs, width, energy
         r, rk, pad = fs.radius, fs.filter_radius, fs.pad
         n_strips = -(-height * (width + 2 * r) // _STRIP_PIXELS)  # equal strips, ceil
