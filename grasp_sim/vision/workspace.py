@@ -11,6 +11,7 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
+from grasp_sim.vision.buffers import LINE, Pool, aligned_empty, located, padded, pass_taps
 from grasp_sim.vision.features import FeatureSet
 from grasp_sim.vision.filters import Energy
 from grasp_sim.vision.passes import (
@@ -30,23 +31,6 @@ from grasp_sim.vision.passes import (
 _STRIP_PIXELS = 65_000
 
 _Call = tuple[Callable, tuple, dict]
-
-
-class _Pool:
-    """Equal-sized float32 buffers handed out and returned as the plan runs (fewer buffers,
-    so a strip's working set stays in cache)."""
-
-    def __init__(self, shape: tuple[int, int]):
-        self.shape, self.buffers, self.free = shape, [], []
-
-    def take(self) -> np.ndarray:
-        if not self.free:
-            self.buffers.append(aligned_empty(self.shape))
-            return self.buffers[-1]
-        return self.free.pop()
-
-    def give(self, buffer: np.ndarray) -> None:
-        self.free.append(buffer)
 
 
 class Workspace:
@@ -81,12 +65,12 @@ class Workspace:
         w = fs.window
         self.kernel_sources = kernel_sources(self.steps, energy)  # refilled on each call
         self.step_kernels = np.zeros((len(self.steps), 2, w, w), dtype=np.float32)
-        self.ring = aligned_empty((2, w, _padded(width + 2 * r)))
-        self.columns = aligned_empty((w, _padded(width + 2 * r)))
-        self.row = aligned_empty((_padded(width + 2 * r),))  # a response row
+        self.ring = aligned_empty((2, w, padded(width + 2 * r)))
+        self.columns = aligned_empty((w, padded(width + 2 * r)))
+        self.row = aligned_empty((padded(width + 2 * r),))  # a response row
         self.bias = np.zeros(1, dtype=np.float32)  # read by each strip's first step
         # Room for the placement of correlate's outputs below: up to a cache line's shift.
-        self.pool = _Pool((self.strip + 2 * (r + rk), _padded(width + 2 * (r + rk)) + _LINE))
+        self.pool = Pool((self.strip + 2 * (r + rk), padded(width + 2 * (r + rk)) + LINE))
         self.calls: list[_Call] = []
         self.out_args: list[list] = []  # kernel argument lists; item -5 is out
         for top in range(0, height, self.strip):
@@ -117,20 +101,20 @@ class Workspace:
             ``_window.line_pass``), placed so that its column ``lead`` starts a cache line
             (the window steps read the rows from there). Only the valid region is written;
             the margins the callers cut off are left as they are."""
-            start = -lead % _LINE
+            start = -lead % LINE
             dst = buf[: src.shape[0], start : start + src.shape[1]]
             kv, kh = kernel.shape[0] // 2, kernel.shape[1] // 2
             rows, cols = src.shape[0] - 2 * kv, src.shape[1] - 2 * kh
-            located = _located(src, [*self.planes.values(), *pool.buffers])
-            if located[0].dtype == np.uint8:  # an 8-bit plane: its values / 255
+            where = located(src, [*self.planes.values(), *pool.buffers])
+            if where[0].dtype == np.uint8:  # an 8-bit plane: its values / 255
                 kernel = (kernel / np.float32(255.0)).astype(np.float32)
             place = (buf, kv, start + kh, rows, cols)
             if min(kernel.shape) > 1:
-                calls.append((_window.plane_pass, (*located, kernel, *place), {}))
+                calls.append((_window.plane_pass, (*where, kernel, *place), {}))
             else:
                 mode = _window.ROWS if kernel.shape[0] == 1 else _window.COLUMNS
-                taps = (_taps(kernel.ravel()), kernel.size)
-                calls.append((_window.line_pass, (*located, mode, *taps, *place), {}))
+                taps = (pass_taps(kernel.ravel()), kernel.size)
+                calls.append((_window.line_pass, (*where, mode, *taps, *place), {}))
             return dst
 
         def release(key: object) -> None:
@@ -230,18 +214,18 @@ class Workspace:
                 # One separable response used nowhere else: the step does its second pass.
                 inter, name = first_pass(term)
                 a, factor, axis = second_pass(term, inter)
-                taps = _taps(factor)
+                taps = pass_taps(factor)
                 second = (_window.COLUMNS if axis == "col" else _window.ROWS, taps, len(factor))
                 (b, bbuf), abuf = (a, None), None
             else:
                 maps = [response(resp, channel) for resp in resps]
                 (a, abuf), (b, bbuf) = maps[0], maps[-1]
-                second = (_window.READY, _taps(np.ones(1)), 1)
+                second = (_window.READY, pass_taps(np.ones(1)), 1)
             args = [
                 kinds[len(indices) - 1],
-                *_located(a, pool.buffers),
+                *located(a, pool.buffers),
                 *second,
-                *_located(b, pool.buffers),
+                *located(b, pool.buffers),
                 self.step_kernels[i],
                 self.ring,
                 self.columns,
@@ -290,39 +274,6 @@ class Workspace:
         finally:
             for args in self.out_args:
                 args[-5] = None  # hold no reference to the caller's map
-
-
-_LINE = 16  # float32 a cache line (64 bytes, one 512-bit vector)
-
-
-def _padded(n: int) -> int:
-    """``n`` float32 rounded up to whole cache lines."""
-    return -(-n // _LINE) * _LINE
-
-
-def aligned_empty(shape: tuple[int, ...]) -> np.ndarray:
-    """An uninitialised C-contiguous float32 array starting on a cache line."""
-    n = int(np.prod(shape))
-    raw = np.empty(n + _LINE, dtype=np.float32)
-    start = -raw.ctypes.data // 4 % _LINE
-    return raw[start : start + n].reshape(shape)
-
-
-def _taps(vector: np.ndarray) -> np.ndarray:
-    """A 1-D pass's taps for the compiled kernels: float32, zero-padded to at least 8 (the
-    unrolled 3-, 5- and 7-tap loops read the first 7)."""
-    taps = np.zeros(max(8, len(vector)), dtype=np.float32)
-    taps[: len(vector)] = vector
-    return taps
-
-
-def _located(view: np.ndarray, buffers: list[np.ndarray]) -> tuple[np.ndarray, int, int]:
-    """``(buffer, row, column)``: the buffer holding ``view`` and where the view starts."""
-    for buffer in buffers:
-        offset = (view.ctypes.data - buffer.ctypes.data) // buffer.itemsize
-        if 0 <= offset < buffer.size:
-            return buffer, *divmod(offset, buffer.shape[1])
-    raise AssertionError("a view outside the workspace's buffers")
 
 
 _local = threading.local()  # one workspace cache per thread: buffers are not shareable
