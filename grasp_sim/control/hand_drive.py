@@ -81,12 +81,31 @@ class HandDrive:
         self.dist_q = np.array([j.qposadr[0] for j in joints])
         self.spread_q = model.joint(prefix + "f1_spread").qposadr[0]
         self.locks = np.array([model.equality(prefix + hand.LOCKS[f]).id for f in hand.FINGERS])
-        self.cap = model.actuator_forcerange[self.prox_act, 1].copy()
-        self.motor = data.qpos[self.prox_q].copy()  # [rad], in proximal radians
-        self.broken = np.zeros(3, dtype=bool)
-        self.held_at = np.zeros(3)  # proximal angle where each broke away [rad]
+        # Every control period reads and writes single entries: held as Python numbers
+        # (and the data arrays' views kept), since a numpy scalar access costs ten times a
+        # float's. The arithmetic is the same in float64, so the values are too.
+        self.qpos, self.qvel, self.ctrl = data.qpos, data.qvel, data.ctrl
+        self.servo = [
+            (
+                float(model.actuator_gainprm[a, 0]),
+                float(model.actuator_biasprm[a, 1]),
+                float(model.actuator_biasprm[a, 2]),
+                float(model.actuator_forcerange[a, 0]),
+                float(model.actuator_forcerange[a, 1]),
+            )
+            for a in self.prox_act
+        ]
+        self.fingers = [
+            (int(a), int(b), int(q), int(v), int(dq))
+            for a, b, q, v, dq in zip(
+                self.prox_act, self.dist_act, self.prox_q, self.prox_v, self.dist_q, strict=True
+            )
+        ]
+        self.motor = [float(x) for x in data.qpos[self.prox_q]]  # [rad], in proximal radians
+        self.broken = [False, False, False]
+        self.held_at = [0.0, 0.0, 0.0]  # proximal angle where each broke away [rad]
         self.spread = float(data.qpos[self.spread_q])
-        self.command(self.motor / hand.PROX_MAX, self.spread)
+        self.command(np.array(self.motor) / hand.PROX_MAX, self.spread)
         data.eq_active[self.locks] = 0
         data.ctrl[self.prox_act] = self.motor
         data.ctrl[self.dist_act] = data.qpos[self.dist_q]
@@ -95,16 +114,16 @@ class HandDrive:
     def command(self, close: float | np.ndarray, spread: float) -> None:
         """Sets the targets: closure 0..1 (one value or F1, F2, F3) and spread [rad]."""
         c = np.broadcast_to(np.clip(np.asarray(close, dtype=float), 0.0, 1.0), (3,))
-        self.target = c * hand.PROX_MAX
+        self.target = [float(x) for x in c * hand.PROX_MAX]
         self.spread_target = float(np.clip(spread, 0.0, np.pi))
 
     def update(self) -> None:
         """Advances the motors one control period and writes the servo targets."""
-        d, s = self.data, self.s
+        s = self.s
         step = s.spread_speed * self.dt
         # min/max for np.clip on scalars here and below: the same values, a tenth of the time
         self.spread += min(max(self.spread_target - self.spread, -step), step)
-        d.ctrl[self.spread_act] = self.spread
+        self.ctrl[self.spread_act] = self.spread
         for k in range(3):
             if self.target[k] < self.motor[k] - 1e-9:
                 self.reengage(k)
@@ -114,24 +133,17 @@ class HandDrive:
 
     def slipped(self, k: int) -> bool:
         """Whether finger k's proximal servo is at the breakaway torque with the link still."""
-        force = self.servo_force(self.prox_act[k], self.prox_q[k], self.prox_v[k])
-        still = abs(self.data.qvel[self.prox_v[k]]) < self.s.blocked_speed
-        return bool(force >= self.s.breakaway_fraction * self.cap[k] and still)
-
-    def servo_force(self, act: int, qadr: int, dof: int) -> float:
-        """The force a position servo exerts now on its target from the last period [N m]."""
-        m, d = self.model, self.data
-        f = (
-            m.actuator_gainprm[act, 0] * d.ctrl[act]
-            + m.actuator_biasprm[act, 1] * d.qpos[qadr]
-            + m.actuator_biasprm[act, 2] * d.qvel[dof]
-        )
-        lo, hi = m.actuator_forcerange[act]
-        return float(min(max(f, lo), hi))
+        act, _, qadr, dof, _ = self.fingers[k]
+        gain, bias_q, bias_v, lo, hi = self.servo[k]
+        # The force the position servo exerts now on its target from the last period [N m].
+        f = gain * self.ctrl[act] + bias_q * self.qpos[qadr] + bias_v * self.qvel[dof]
+        force = min(max(float(f), lo), hi)
+        still = abs(self.qvel[dof]) < self.s.blocked_speed
+        return bool(force >= self.s.breakaway_fraction * hi and still)
 
     def break_away(self, k: int) -> None:
         """The clutch of finger k slips: its proximal is held where it stands."""
-        q = float(self.data.qpos[self.prox_q[k]])
+        q = float(self.qpos[self.fingers[k][2]])
         self.broken[k], self.held_at[k] = True, q
         self.model.eq_data[self.locks[k], 0] = q
         self.data.eq_active[self.locks[k]] = 1
@@ -142,28 +154,29 @@ class HandDrive:
         if self.broken[k]:
             self.broken[k] = False
             self.data.eq_active[self.locks[k]] = 0
-            self.motor[k] = float(self.data.qpos[self.prox_q[k]])
+            self.motor[k] = float(self.qpos[self.fingers[k][2]])
 
     def advance(self, k: int) -> None:
         """Moves finger k's motor towards its target (speed, stall) and sets its servos."""
-        d, s = self.data, self.s
-        qp, qd = float(d.qpos[self.prox_q[k]]), float(d.qpos[self.dist_q[k]])
+        s, ctrl = self.s, self.ctrl
+        prox_act, dist_act, prox_q, _, dist_q = self.fingers[k]
+        qp, qd = float(self.qpos[prox_q]), float(self.qpos[dist_q])
         step = s.finger_speed * self.dt
-        want = float(min(max(self.target[k] - self.motor[k], -step), step))
+        want = min(max(self.target[k] - self.motor[k], -step), step)
         if self.broken[k]:
             # Only the distal moves, 4/3 as fast as while engaged (the motor turns it at
             # 93.75:1, the proximal at rest); it stalls ``stall_lag_rad`` ahead of the link.
             held = self.held_at[k]
             m = min(self.motor[k] + want, held + (qd + s.stall_lag_rad - held / 3) * 3 / 4)
             self.motor[k] = max(m, held)
-            d.ctrl[self.prox_act[k]] = held
+            ctrl[prox_act] = held
             distal = held * hand.DIST_RATIO + (self.motor[k] - held) * 4 / 3
-            d.ctrl[self.dist_act[k]] = min(distal, hand.DIST_MAX)
+            ctrl[dist_act] = min(distal, hand.DIST_MAX)
             return
         m = self.motor[k] + want
         if want > 0:  # a blocked link stalls the motor
             m = min(m, qp + s.stall_lag_rad, (qd + s.stall_lag_rad) / hand.DIST_RATIO)
             m = max(m, self.motor[k])
         self.motor[k] = float(min(max(m, 0.0), hand.PROX_MAX))
-        d.ctrl[self.prox_act[k]] = self.motor[k]
-        d.ctrl[self.dist_act[k]] = self.motor[k] * hand.DIST_RATIO
+        ctrl[prox_act] = self.motor[k]
+        ctrl[dist_act] = self.motor[k] * hand.DIST_RATIO

@@ -142,8 +142,11 @@ def body_contacts(
     n = data.ncon
     if n == 0:
         return 0
-    geoms = data.contact.geom[:n]
-    b1 = model.geom_bodyid[geoms[:, 0]]
-    b2 = model.geom_bodyid[geoms[:, 1]]
-    hit = (np.isin(b1, bodies_a) & (b2 == body_b)) | (np.isin(b2, bodies_a) & (b1 == body_b))
+    # A lookup table of the bodies, not np.isin: this runs every control period, and isin
+    # costs ~50 us on arrays this small, the table ~2 us (the same count).
+    in_a = np.zeros(model.nbody, dtype=bool)
+    in_a[bodies_a] = True
+    bodies = model.geom_bodyid[data.contact.geom[:n]]
+    b1, b2 = bodies[:, 0], bodies[:, 1]
+    hit = (in_a[b1] & (b2 == body_b)) | (in_a[b2] & (b1 == body_b))
     return int(np.count_nonzero(hit))
