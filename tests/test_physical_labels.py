@@ -183,6 +183,49 @@ def test_outcome_auc_scores_the_candidates(two: gd.Dataset) -> None:
     assert all(np.isnan(v) or 0.0 <= v <= 1.0 for v in geometry.values())
 
 
+class _Candidates:
+    """Physical labels of made-up candidates: a dataset's two reads the geometry uses."""
+
+    def __init__(self, points: np.ndarray, success: np.ndarray, base=(0.1, -0.2, 0.75)):
+        self.entries = [{"object_pose": {"pos": list(base)}}]
+        self.labels = {"points": points.tolist(), "success": [int(v) for v in success]}
+
+    def physical_labels(self, i: int) -> dict:
+        return self.labels
+
+
+def test_candidate_geometry_is_the_point_relative_to_the_object(two: gd.Dataset) -> None:
+    """Height, offset towards the hand (-y), along the approach (+x) and off the axis."""
+    from grasp_sim.analysis.outcomes import candidate_geometry
+
+    X, y = candidate_geometry(two, [0])
+    (bx, by, bz), points = two.entries[0]["object_pose"]["pos"], two.physical_labels(0)["points"]
+    x, yy, z = next(p for p in points if p is not None)
+    assert X.shape[1] == 4 and len(X) == len(y)
+    assert X[0] == pytest.approx([z - bz, by - yy, x - bx, np.hypot(x - bx, yy - by)])
+
+
+def test_geometry_models_learn_a_height_band_and_not_noise() -> None:
+    """Outcomes that hold only between 3 and 8 cm up are learnt from the 3-D facts (a band a
+    linear score of the height alone cannot rank); coin-flip outcomes are not."""
+    from grasp_sim.analysis.outcomes import geometry_auc, geometry_model_auc, geometry_models
+
+    rng = np.random.default_rng(0)
+    base = np.array([0.1, -0.2, 0.75])
+    fit, test = (
+        base + rng.uniform([-0.05, -0.05, 0.0], [0.05, 0.05, 0.12], (400, 3)) for _ in "ab"
+    )
+    band = lambda p: (p[:, 2] - base[2] > 0.03) & (p[:, 2] - base[2] < 0.08)  # noqa: E731
+    models = geometry_models(_Candidates(fit, band(fit)), [0])
+    held_out = _Candidates(test, band(test))
+    auc = geometry_model_auc(models, held_out, [0])
+    assert auc["logistic"] > 0.95 and auc["boosted"] > 0.95
+    assert geometry_auc(held_out, [0])["height"] < 0.75
+    coin = geometry_models(_Candidates(fit, rng.random(400) < 0.5), [0])
+    noise = geometry_model_auc(coin, _Candidates(test, rng.random(400) < 0.5), [0])
+    assert all(0.35 < v < 0.65 for v in noise.values())
+
+
 def test_paired_against_controls_counts_discordant_trials() -> None:
     """An arm that wins 8 trials its control loses (and loses none) is ahead, p < 0.05."""
     records = [

@@ -11,7 +11,13 @@ import numpy as np
 
 from grasp_sim.analysis import paper
 from grasp_sim.analysis.outcome_measure import families, family_measure, measure_table
-from grasp_sim.analysis.outcomes import geometry_auc, outcome_auc, paired_against
+from grasp_sim.analysis.outcomes import (
+    geometry_auc,
+    geometry_model_auc,
+    geometry_models,
+    outcome_auc,
+    paired_against,
+)
 
 AUC_GOAL = 0.70  # the goal on novel objects: ROC-AUC against physical outcomes
 
@@ -51,11 +57,13 @@ def outcome_report(
     clfs = {name: load_model(path) for name, path in models.items()}
     data: dict = {"models": dict(models), "auc": {}}
     lines = ["# Grasp-point maps against simulated grasp outcomes", ""]
-    sets = []
+    sets, fitted = [], {}
     if synthetic:
         ds = load_dataset(synthetic)
-        held = split_images(ds, fraction, np.random.default_rng(seed))[1]
+        train, held = split_images(ds, fraction, np.random.default_rng(seed))
         sets.append(("synthetic (held-out)", ds, held))
+        check_labels(ds, "physical")
+        fitted = geometry_models(ds, train, seed)
     if novel:
         ds = load_dataset(novel)
         sets.append(("novel", ds, np.arange(len(ds))))
@@ -63,8 +71,10 @@ def outcome_report(
         check_labels(ds, "physical")
         rows = {name: outcome_auc(clf, ds, idx) for name, clf in clfs.items()}
         geometry = geometry_auc(ds, idx)
+        fit = geometry_model_auc(fitted, ds, idx)
         data["auc"][title] = {
             "dataset": str(ds.root), "images": len(idx), "rows": rows, "geometry": geometry,
+            "geometry_models": fit,
         }  # fmt: skip
         lines += _auc_table(title, ds, len(idx), rows)
         lines += [
@@ -73,6 +83,15 @@ def outcome_report(
             f" approaching hand (-y) {_fmt(geometry['towards_hand'])}.",
             "",
         ]
+        if fit:
+            lines += [
+                "Fitted on the training images' candidates to their true 3-D point relative to"
+                " the object (height, offsets towards the hand and along the approach, distance"
+                " from the object's axis): logistic regression on those and their squares and"
+                f" products {_fmt(fit['logistic'])}, gradient-boosted trees"
+                f" {_fmt(fit['boosted'])}.",
+                "",
+            ]
         measures = _paper_measure(clfs, ds, idx)
         if measures:
             data.setdefault("paper_measure", {})[title] = measures

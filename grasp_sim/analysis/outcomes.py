@@ -56,27 +56,81 @@ def outcome_auc(clf, dataset: Dataset, indices: Iterable[int]) -> dict[str, floa
     }
 
 
-def geometry_auc(dataset: Dataset, indices: Iterable[int]) -> dict[str, float]:
-    """ROC-AUC of two 3-D facts of a candidate against its outcome, references that no image
-    feature is given: the true point's height above the object's base (``height``) and how
-    far it lies towards the approaching hand, -y from the object's origin (``towards_hand``).
-    Candidates without a finite depth are left out."""
-    from sklearn.metrics import roc_auc_score
+GEOMETRY_FEATURES = ("height", "towards_hand", "along_approach", "off_axis")
 
-    height, towards, ys = [], [], []
+
+def candidate_geometry(dataset: Dataset, indices: Iterable[int]) -> tuple[np.ndarray, np.ndarray]:
+    """3-D facts of each candidate that no image feature is given, from its true point and
+    the object's pose: (X (N, 4) [m] in the order of :data:`GEOMETRY_FEATURES`, outcomes
+    (N,) int). ``height`` is above the object's base, ``towards_hand`` how far it lies -y
+    from the object's origin (towards the approaching hand), ``along_approach`` +x, and
+    ``off_axis`` its horizontal distance from the object's vertical axis. Candidates
+    without a finite depth are left out."""
+    rows, ys = [], []
     for i in indices:
         labels, base = dataset.physical_labels(int(i)), dataset.entries[int(i)]["object_pose"]
+        bx, by, bz = base["pos"]
         for point, y in zip(labels["points"], labels["success"], strict=True):
             if point is not None:
-                height.append(point[2] - base["pos"][2])
-                towards.append(base["pos"][1] - point[1])
+                x, yy, z = point
+                rows.append((z - bz, by - yy, x - bx, float(np.hypot(x - bx, yy - by))))
                 ys.append(y)
-    if len(set(ys)) < 2:
+    return np.array(rows, float).reshape(-1, len(GEOMETRY_FEATURES)), np.array(ys, int)
+
+
+def geometry_auc(dataset: Dataset, indices: Iterable[int]) -> dict[str, float]:
+    """ROC-AUC of two 3-D facts of a candidate against its outcome (references that no image
+    feature is given, :func:`candidate_geometry`): ``height`` and ``towards_hand``."""
+    from sklearn.metrics import roc_auc_score
+
+    X, y = candidate_geometry(dataset, indices)
+    if len(set(y)) < 2:
         return {"height": np.nan, "towards_hand": np.nan}
     return {
-        "height": float(roc_auc_score(ys, height)),
-        "towards_hand": float(roc_auc_score(ys, towards)),
+        "height": float(roc_auc_score(y, X[:, 0])),
+        "towards_hand": float(roc_auc_score(y, X[:, 1])),
     }
+
+
+def geometry_models(dataset: Dataset, indices: Iterable[int], seed: int = 0) -> dict[str, object]:
+    """Two classifiers of a candidate's outcome from its true 3-D facts
+    (:func:`candidate_geometry`), fitted on the candidates of ``indices``: how far a
+    per-candidate predictor gets that sees where the point lies on the object, which the
+    filter bank does not. ``logistic``: the paper's model on the facts and their squares
+    and products (a hold is lost both too low and too high); ``boosted``: gradient-boosted
+    trees (scikit-learn's histogram boosting), a flexible learner on the same facts.
+
+    Returns:
+        Name -> fitted scikit-learn estimator (``predict_proba``); empty when the
+        candidates have one outcome only.
+    """
+    from sklearn.ensemble import HistGradientBoostingClassifier
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import PolynomialFeatures, StandardScaler
+
+    X, y = candidate_geometry(dataset, indices)
+    if len(set(y)) < 2:
+        return {}
+    logistic = make_pipeline(
+        PolynomialFeatures(2, include_bias=False),
+        StandardScaler(),
+        LogisticRegression(max_iter=2000),
+    )
+    boosted = HistGradientBoostingClassifier(max_iter=200, learning_rate=0.05, random_state=seed)
+    return {"logistic": logistic.fit(X, y), "boosted": boosted.fit(X, y)}
+
+
+def geometry_model_auc(
+    models: Mapping[str, object], dataset: Dataset, indices: Iterable[int]
+) -> dict[str, float]:
+    """ROC-AUC of each :func:`geometry_models` classifier on the candidates of ``indices``."""
+    from sklearn.metrics import roc_auc_score
+
+    X, y = candidate_geometry(dataset, indices)
+    if len(set(y)) < 2:
+        return {name: np.nan for name in models}
+    return {name: float(roc_auc_score(y, m.predict_proba(X)[:, 1])) for name, m in models.items()}
 
 
 def outcomes_by_arm(records: Iterable[Mapping]) -> dict[str, dict[tuple, bool]]:

@@ -20,7 +20,8 @@ BENCH_SEED = 100
 
 def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
     """Labels ``images`` synthetic images with ``workers`` processes; the rates and, from one
-    more image in this process, the split of an image's time.
+    more image in this process, the split of an image's time. Every worker count labels the
+    same images (the first ``images`` of one seed), so their rates compare.
 
     Returns:
         JSON-ready row: ``workers``, ``images``, ``candidates``, ``wall_s``,
@@ -32,7 +33,7 @@ def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
     with tempfile.TemporaryDirectory(prefix="grasp-sim-bench-") as tmp:
         t0 = time.perf_counter()
         ds = generate(
-            tmp, per_class=per_class, classes=BENCH_CLASSES, seed=BENCH_SEED + workers,
+            tmp, per_class=per_class, classes=BENCH_CLASSES, seed=BENCH_SEED,
             workers=workers, labels=labels, progress=lambda done, total: stamps.append(
                 time.perf_counter()),
         )  # fmt: skip
