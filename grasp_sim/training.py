@@ -28,6 +28,12 @@ LABEL_GRASP = "grasp"  # good pixels: the grasp region
 LABEL_OBJECT = "object"  # good pixels: the whole object
 LABEL_HUMAN = "human"  # the grasp region (another name for "grasp")
 LABEL_PHYSICAL = "physical"  # the sampled candidates, good where the simulated grasp held
+# A map of grasp outcomes is thresholded at 0.5, not at the paper's 0.98: the fit weights
+# held and failed candidates equally, so P >= 0.5 says the pixel looks more like the grasps
+# that held than like those that failed. Its P hardly ever reaches 0.98 (a few thousand
+# candidates, outcomes a 5x5 window predicts weakly): at 0.98 such an arm finds no grasp
+# point in nearly every episode, which says nothing of where its map puts the good ones.
+PHYSICAL_PICK_THRESHOLD = 0.5
 LABEL_BOTH = "both"  # the candidates and as many grasp-region-sampled pixels
 LABELS = (LABEL_GRASP, LABEL_OBJECT, LABEL_HUMAN, LABEL_PHYSICAL, LABEL_BOTH)
 # What each training label kind needs of the dataset (its header's labels kind).
@@ -60,6 +66,10 @@ class TrainSettings:
         scales: Image scale factors trained on (the paper's "scale the images and treat
             them as new images"): each training image's labelled pixels are also taken from
             the image resized by every factor other than 1; held-out scores stay at scale 1.
+        pick_threshold: The good-point threshold the model file carries
+            (:attr:`GraspClassifier.pick_threshold`, used by episodes instead of their
+            ``threshold``). None: :data:`PHYSICAL_PICK_THRESHOLD` for ``physical`` labels,
+            none for the others (the episode's, the paper's 0.98).
     """
 
     fraction: float = 0.2
@@ -69,6 +79,13 @@ class TrainSettings:
     max_eval_images: int = 300
     labels: str = "grasp"
     scales: tuple[float, ...] = (1.0,)
+    pick_threshold: float | None = None
+
+    def model_threshold(self) -> float | None:
+        """The pick threshold the trained model carries (see ``pick_threshold``)."""
+        if self.pick_threshold is not None:
+            return float(self.pick_threshold)
+        return PHYSICAL_PICK_THRESHOLD if self.labels == LABEL_PHYSICAL else None
 
 
 @dataclass(frozen=True)
@@ -292,6 +309,8 @@ def train_feature_set(
         "training": {**asdict(settings), "n_train_images": len(train), "n_pixels": len(y)},
         **(metadata or {}),
     }
+    if settings.model_threshold() is not None:
+        meta["pick_threshold"] = settings.model_threshold()
     clf = fit(x, y, fs, rng=rng, metadata=meta)
     t2 = time.perf_counter()
     xe, ye, oe = _features(dataset, held, fs.name, settings.eval_pixels_per_image, rng, settings)

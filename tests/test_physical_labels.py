@@ -158,6 +158,11 @@ def test_training_fits_the_outcomes_and_refuses_missing_labels(two: gd.Dataset, 
         (["--labels", "phys"], "known: both, human, physical"),
         (["--labels", "physical", "--protocol", "grab"], "known: paper, touch_retry"),
         (["--labels", "physical", "--candidates", "0"], "at least 1"),
+        (["--labels", "physical", "--background-share", "1.2"], "--background-share"),
+        (
+            ["--labels", "physical", "--off-object-share", "0.5", "--background-share", "0.5"],
+            "leave no candidate on the object",
+        ),
     ],
 )
 def test_cli_bad_label_input_exits_2(tmp_path: Path, capsys, args, needle) -> None:
@@ -181,6 +186,48 @@ def test_outcome_auc_scores_the_candidates(two: gd.Dataset) -> None:
     geometry = geometry_auc(two, [0, 1])
     assert set(geometry) == {"height", "towards_hand"}
     assert all(np.isnan(v) or 0.0 <= v <= 1.0 for v in geometry.values())
+
+
+def test_background_candidates_come_from_the_workspace_beyond_the_band() -> None:
+    """Background candidates lie in the workspace, farther off the object than the band, and
+    come last; without them the draws are those of a set made before them."""
+    from grasp_sim.dataset.labels import OFF_OBJECT_BAND_PX
+    from grasp_sim.dataset.physical import sample_candidates
+
+    obj = np.zeros((240, 320), bool)
+    obj[100:140, 140:180] = True
+    workspace = np.zeros_like(obj)
+    workspace[60:200, 60:300] = True
+    spec = label_spec("physical", candidates=20, off_object_share=0.2, background_share=0.25)
+    pixels = sample_candidates(obj, spec, np.random.default_rng(1), workspace)
+    assert len(pixels) == 20
+    on, ring, bg = pixels[:11], pixels[11:15], pixels[15:]
+    assert obj[on[:, 1], on[:, 0]].all() and not obj[ring[:, 1], ring[:, 0]].any()
+    u, v = bg[:, 0], bg[:, 1]
+    assert workspace[v, u].all()
+    band = OFF_OBJECT_BAND_PX * 320 / 640
+    gap = np.maximum(np.maximum(140 - u, u - 179), np.maximum(100 - v, v - 139))
+    assert (gap > band - 1).all()
+    plain = label_spec("physical", candidates=20, off_object_share=0.2)
+    before = sample_candidates(obj, plain, np.random.default_rng(1))
+    assert "background_share" not in plain.identity() and spec.identity()["background_share"]
+    assert len(before) == 20 and obj[before[:16, 1], before[:16, 0]].all()
+    with pytest.raises(ValueError, match="workspace"):
+        sample_candidates(obj, spec, np.random.default_rng(1))
+
+
+def test_background_labels_are_grasped_and_not_mixed(tmp_path: Path) -> None:
+    """A set with background candidates grasps them too (the last of each image's), and a
+    run with another background share into it is refused."""
+    spec = label_spec("physical", candidates=4, off_object_share=0.0, background_share=0.5)
+    ds = _generate(tmp_path / "bg", labels=spec)
+    labels = ds.physical_labels(0)
+    mask = ds.object_mask(0)
+    (u0, v0), (u1, v1) = labels["pixels"][2:]
+    assert not mask[v0, u0] and not mask[v1, u1] and len(labels["failure"]) == 4
+    assert ds.labels_spec["background_share"] == 0.5
+    with pytest.raises(DatasetError):
+        _generate(tmp_path / "bg", labels=LABELS)
 
 
 class _Candidates:

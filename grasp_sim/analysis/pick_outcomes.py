@@ -46,7 +46,8 @@ class PickLabeller:
         grasp_mask, _ = view.masks()
         out: dict = {"rgb": rgb}
         for k, (name, path) in enumerate(self.models.items()):
-            pixel = self.pick(load_model(path).probability_map(rgb), rig)
+            clf = load_model(path)
+            pixel = self.pick(clf.probability_map(rgb), rig, clf.pick_threshold)
             out[name] = self.outcome(lab, rig, depth, pixel, whole, candidate_rng(0, k), None)
         for k, (name, mask) in enumerate(zip(RULES, (grasp_mask, whole), strict=True)):
             from grasp_sim.episode.picking import choose_grasp_pixel
@@ -57,17 +58,15 @@ class PickLabeller:
             out[name] = self.outcome(lab, rig, depth, pixel, whole, rng_k, point)
         return out
 
-    def pick(self, prob: np.ndarray, rig) -> tuple[int, int] | None:
-        """The episode's pixel from a probability map (threshold, ROI, speckle, the rule)."""
-        from grasp_sim.episode.picking import choose_grasp_pixel, workspace_roi
+    def pick(self, prob: np.ndarray, rig, threshold: float | None = None) -> tuple[int, int] | None:
+        """The episode's pixel from a probability map (threshold, ROI, speckle, the rule);
+        ``threshold`` is the map's own as in an episode (None: the settings')."""
+        from grasp_sim.episode.picking import choose_grasp_pixel, good_in_workspace
 
         s = self.settings
-        good = prob >= s.threshold
-        if s.roi_margin_m is not None:
-            good &= workspace_roi(
-                rig, s.scene.workspace_half_extent, s.roi_margin_m, s.roi_height_m
-            )
-        return choose_grasp_pixel(good, s.min_region_px)
+        if threshold is None or not s.model_thresholds:
+            threshold = s.threshold
+        return choose_grasp_pixel(good_in_workspace(prob, threshold, rig, s), s.min_region_px)
 
     @staticmethod
     def outcome(lab, rig, depth, pixel, whole, rng, point) -> dict:

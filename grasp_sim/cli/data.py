@@ -58,6 +58,12 @@ def register(commands, bench) -> None:
         help="comma-separated image scale factors trained on (e.g. 1,0.5: the pixels are also"
         " taken from the image resized by 0.5); held-out scores stay at scale 1",
     )
+    p.add_argument(
+        "--pick-threshold",
+        type=float,
+        help="the good-point threshold the model file carries, used by episodes instead of"
+        " their threshold (default: 0.5 for --labels physical, none for the others)",
+    )
     p.add_argument("--name", help="model file stem (default: the feature set; one set only)")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.add_argument(
@@ -105,7 +111,11 @@ def register(commands, bench) -> None:
 
 def _add_label_arguments(p: argparse.ArgumentParser) -> None:
     """--labels and the physical labels' options (checked by ``dataset.label_spec``)."""
-    from grasp_sim.dataset.labels import DEFAULT_CANDIDATES, DEFAULT_OFF_OBJECT_SHARE
+    from grasp_sim.dataset.labels import (
+        DEFAULT_BACKGROUND_SHARE,
+        DEFAULT_CANDIDATES,
+        DEFAULT_OFF_OBJECT_SHARE,
+    )
 
     p.add_argument(
         "--labels",
@@ -126,6 +136,13 @@ def _add_label_arguments(p: argparse.ArgumentParser) -> None:
         help="physical labels: share of candidates just off the object"
         f" (default {DEFAULT_OFF_OBJECT_SHARE})",
     )
+    p.add_argument(
+        "--background-share",
+        type=float,
+        default=DEFAULT_BACKGROUND_SHARE,
+        help="physical labels: share of candidates from the rest of the workspace, away from"
+        f" the object (default {DEFAULT_BACKGROUND_SHARE})",
+    )
     p.add_argument("--protocol", default="paper", help="physical labels: grasp protocol")
     p.add_argument("--criterion", default="held", help="physical labels: success criterion")
 
@@ -135,7 +152,7 @@ def _label_spec(args: argparse.Namespace):
 
     return label_spec(
         args.labels, candidates=args.candidates, off_object_share=args.off_object_share,
-        protocol=args.protocol, criterion=args.criterion,
+        background_share=args.background_share, protocol=args.protocol, criterion=args.criterion,
     )  # fmt: skip
 
 
@@ -248,6 +265,8 @@ def _run_train(args: argparse.Namespace) -> int:
 
     if not 0 < args.fraction < 1:
         raise GraspSimError(f"--fraction must be in (0, 1), got {args.fraction}")
+    if args.pick_threshold is not None and not 0.0 < args.pick_threshold < 1.0:
+        raise GraspSimError(f"--pick-threshold must be in (0, 1), got {args.pick_threshold}")
     names = _feature_names(args.features)
     ds = load_dataset(args.data)
     if ds.header.get("complete") is False and not args.allow_incomplete:
@@ -264,7 +283,10 @@ def _run_train(args: argparse.Namespace) -> int:
     if args.name and len(names) != 1:
         raise GraspSimError(f"--name needs one feature set, not {len(names)}")
     settings = TrainSettings(
-        fraction=args.fraction, labels=args.labels, scales=_parse_scales(args.scales)
+        fraction=args.fraction,
+        labels=args.labels,
+        scales=_parse_scales(args.scales),
+        pick_threshold=args.pick_threshold,
     )
     if args.pixels_per_image:
         settings = replace(settings, pixels_per_image=args.pixels_per_image)

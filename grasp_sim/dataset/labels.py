@@ -17,6 +17,7 @@ LABEL_KINDS = ("human", "physical", "both")
 HAND = "wam/bh8-282"  # the only hand the episode grasps with (grasp_sim.world.hand)
 DEFAULT_CANDIDATES = 30  # candidate pixels an image
 DEFAULT_OFF_OBJECT_SHARE = 0.2  # of them, drawn just off the silhouette
+DEFAULT_BACKGROUND_SHARE = 0.0  # of them, drawn from the workspace away from the object
 OFF_OBJECT_BAND_PX = 12  # [px at 640 wide] how far off the silhouette those lie
 
 
@@ -30,6 +31,11 @@ class LabelSpec:
         candidates: Candidate pixels an image (physical kinds).
         off_object_share: Share of the candidates drawn within ``OFF_OBJECT_BAND_PX`` of the
             silhouette, off the object (the rest uniformly on it).
+        background_share: Share drawn from the rest of the workspace the episode looks for
+            grasp points in (its ROI, ``episode.picking.workspace_roi``: table around the
+            object), farther off the silhouette than the band. Grasped like the others:
+            they teach a map of outcomes what its picks away from the object come to,
+            which on- and near-object candidates never show it.
         protocol: The grasp protocol's name (``grasp_sim.control.PROTOCOLS``).
         criterion: The success criterion's name (``grasp_sim.control.CRITERIA``).
         hand: The hand that grasps.
@@ -48,6 +54,7 @@ class LabelSpec:
     arm_dynamics: str = "barrett"
     settle_s: float = 0.3
     snap_px: int = 6
+    background_share: float = DEFAULT_BACKGROUND_SHARE
 
     @property
     def physical(self) -> bool:
@@ -63,7 +70,10 @@ class LabelSpec:
         """The header's ``labels`` field: what two runs must share to be one dataset."""
         if not self.physical:
             return {"kind": self.kind}
+        # Named only when used: a set made before background candidates keeps its identity.
+        background = {"background_share": self.background_share} if self.background_share else {}
         return {
+            **background,
             "kind": self.kind,
             "candidates": self.candidates,
             "off_object_share": self.off_object_share,
@@ -84,6 +94,7 @@ def label_spec(
     *,
     candidates: int = DEFAULT_CANDIDATES,
     off_object_share: float = DEFAULT_OFF_OBJECT_SHARE,
+    background_share: float = DEFAULT_BACKGROUND_SHARE,
     protocol: str = "paper",
     criterion: str = "held",
 ) -> LabelSpec:
@@ -91,7 +102,8 @@ def label_spec(
 
     Raises:
         UnknownNameError: An unknown label kind, protocol or criterion.
-        GraspSimError: Zero or negative candidates, or a share outside [0, 1).
+        GraspSimError: Zero or negative candidates, a share outside [0, 1), or shares that
+            leave no candidate on the object.
     """
     from grasp_sim.control.protocols import get_criterion, get_protocol
     from grasp_sim.episode.settings import EpisodeSettings
@@ -106,8 +118,15 @@ def label_spec(
         raise GraspSimError(f"--candidates must be at least 1, got {candidates}")
     if not 0.0 <= off_object_share < 1.0:
         raise GraspSimError(f"--off-object-share must be in [0, 1), got {off_object_share}")
+    if not 0.0 <= background_share < 1.0:
+        raise GraspSimError(f"--background-share must be in [0, 1), got {background_share}")
+    if off_object_share + background_share >= 1.0:
+        raise GraspSimError(
+            f"--off-object-share {off_object_share} and --background-share {background_share}"
+            " leave no candidate on the object (their sum must be below 1)"
+        )
     episode = EpisodeSettings()
     return LabelSpec(
         kind, int(candidates), float(off_object_share), protocol, criterion,
-        HAND, episode.arm_dynamics, episode.settle_s, episode.snap_px,
+        HAND, episode.arm_dynamics, episode.settle_s, episode.snap_px, float(background_share),
     )  # fmt: skip

@@ -111,27 +111,52 @@ class GraspLab:
         return self.grasp_point(point, rng)
 
 
+def episode_workspace(rig) -> np.ndarray:
+    """Where an episode looks for grasp points in the image of ``rig`` (H, W) bool: its ROI
+    under the default episode settings (``episode.picking.workspace_roi``)."""
+    from grasp_sim.episode.picking import workspace_roi
+    from grasp_sim.episode.settings import EpisodeSettings
+
+    s = EpisodeSettings()
+    return workspace_roi(rig, s.scene.workspace_half_extent, s.roi_margin_m, s.roi_height_m)
+
+
 def sample_candidates(
-    object_mask: np.ndarray, labels: LabelSpec, rng: np.random.Generator
+    object_mask: np.ndarray,
+    labels: LabelSpec,
+    rng: np.random.Generator,
+    workspace: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Candidate pixels of one image: most uniformly on the object, a share just off it.
+    """Candidate pixels of one image: most uniformly on the object, a share just off it, and
+    (``labels.background_share``) a share from the rest of the workspace.
 
     Args:
         object_mask: The object's silhouette (H, W) bool.
-        labels: How many candidates and the off-object share.
-        rng: Draws the pixels.
+        labels: How many candidates and the off-object and background shares.
+        rng: Draws the pixels (on the object, then off it, then the background: without
+            background candidates the draws are those of a set made before them).
+        workspace: Where the episode looks for grasp points (H, W) bool (its ROI,
+            :func:`episode_workspace`); needed for background candidates, which are drawn
+            from it beyond the band.
 
     Returns:
         Pixels (N, 2) int (u, v), N = ``labels.candidates`` (fewer if the image has fewer
-        such pixels), on-object ones first.
+        such pixels), on-object ones first, background ones last.
     """
     obj = np.asarray(object_mask, bool)
     band_px = max(1, round(OFF_OBJECT_BAND_PX * obj.shape[1] / 640))
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * band_px + 1,) * 2)
-    ring = cv2.dilate(obj.astype(np.uint8), kernel).astype(bool) & ~obj
+    near = cv2.dilate(obj.astype(np.uint8), kernel).astype(bool)
+    ring = near & ~obj
     n_off = int(round(labels.off_object_share * labels.candidates))
+    n_bg = int(round(labels.background_share * labels.candidates))
+    pools = [(obj, labels.candidates - n_off - n_bg), (ring, n_off)]
+    if n_bg:
+        if workspace is None:
+            raise ValueError("background candidates need the workspace mask")
+        pools.append((np.asarray(workspace, bool) & ~near, n_bg))
     out = []
-    for mask, n in ((obj, labels.candidates - n_off), (ring, n_off)):
+    for mask, n in pools:
         v, u = np.nonzero(mask)
         if n and len(u):
             pick = rng.choice(len(u), size=min(n, len(u)), replace=False)

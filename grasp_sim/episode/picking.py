@@ -45,6 +45,25 @@ def choose_grasp_pixel(good: np.ndarray, min_region_px: int = 1) -> tuple[int, i
     return int(u[i]), int(v[i])
 
 
+def good_in_workspace(prob: np.ndarray, threshold: float, rig: StereoRig, settings) -> np.ndarray:
+    """Good grasp points of a probability map: ``prob >= threshold`` within the workspace ROI
+    (:func:`workspace_roi` with the episode settings' margin and height; everywhere when
+    ``settings.roi_margin_m`` is None).
+
+    Args:
+        prob: (H, W) map in [0, 1].
+        threshold: The map's good-point threshold.
+        rig: The stereo rig of the image.
+        settings: The :class:`~grasp_sim.episode.settings.EpisodeSettings`.
+    """
+    good = prob >= threshold
+    if settings.roi_margin_m is not None:
+        good &= workspace_roi(
+            rig, settings.scene.workspace_half_extent, settings.roi_margin_m, settings.roi_height_m
+        )
+    return good
+
+
 def workspace_roi(
     rig: StereoRig, half_extent_xy: Sequence[float], margin_m: float, height_m: float
 ) -> np.ndarray:

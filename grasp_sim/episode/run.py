@@ -36,7 +36,7 @@ from grasp_sim.control.grasp_settings import GraspResult
 from grasp_sim.episode.arms import resolve_arm
 from grasp_sim.episode.motion_settings import motion_stream
 from grasp_sim.episode.moving import Sighting, run_moving
-from grasp_sim.episode.picking import choose_grasp_pixel, true_surface_point, workspace_roi
+from grasp_sim.episode.picking import choose_grasp_pixel, good_in_workspace, true_surface_point
 from grasp_sim.episode.record import TIMING_KEYS, EpisodeRecord
 from grasp_sim.episode.robot_episode import EpisodeRobot, GraspHint
 from grasp_sim.episode.scene_cache import KeptScene, thread_scene_cache
@@ -366,22 +366,26 @@ class _EpisodeRun:
         pick = self.source.propose(obs)
         good, pixel = pick.region, pick.pixel
         if pick.prob is not None:
-            good, pixel = self.choose_from_map(obs, pick.prob)
+            good, pixel = self.choose_from_map(obs, pick.prob, pick.threshold)
         if self.artifacts is not None:
             self.artifacts.prob = pick.prob
             self.artifacts.good, self.artifacts.pixel = good, pixel
         return pick, pixel
 
     def choose_from_map(
-        self, obs: Observation, prob: np.ndarray
+        self, obs: Observation, prob: np.ndarray, threshold: float | None = None
     ) -> tuple[np.ndarray, Pixel | None]:
-        """Good points (threshold, workspace ROI) and the pixel rule on them, without speckle."""
+        """Good points (threshold, workspace ROI) and the pixel rule on them, without speckle.
+
+        ``threshold`` is the map's own (a model file's operating point); None, or the
+        settings' ``model_thresholds`` off, takes the settings' ``threshold``.
+        """
         s = self.settings
-        good = prob >= s.threshold
-        if s.roi_margin_m is not None:
-            good &= workspace_roi(
-                obs.rig, s.scene.workspace_half_extent, s.roi_margin_m, s.roi_height_m
-            )
+        if threshold is not None and s.model_thresholds:
+            self.log.extra["threshold"] = float(threshold)
+        else:
+            threshold = s.threshold
+        good = good_in_workspace(prob, threshold, obs.rig, s)
         pixel = choose_grasp_pixel(good, s.min_region_px)
         self.log.extra["max_prob"] = float(prob.max())
         self.log.extra["n_good_points"] = int(good.sum())

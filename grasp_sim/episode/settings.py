@@ -41,6 +41,10 @@ class EpisodeSettings:
 
     Attributes:
         threshold: Good grasp points have ``P(z=1|x) >= threshold`` (paper Figure 3: 0.98).
+        model_thresholds: A model file with its own good-point threshold (a map of grasp
+            outcomes: ``train --labels physical`` writes 0.5, "more likely to hold than
+            not") is thresholded there instead; False holds every map to ``threshold``.
+            The records' ``threshold`` is the one used.
         min_region_px: Good-point components smaller than this are dropped [px].
         settle_s: Physics time for the object to come to rest before the images [s].
         scene: How the scene is built (pose and lighting ranges, image size, timestep). The
@@ -79,6 +83,7 @@ class EpisodeSettings:
     """
 
     threshold: float = 0.98
+    model_thresholds: bool = True
     min_region_px: int = 20
     settle_s: float = 0.3
     scene: SceneSettings = EPISODE_SCENE

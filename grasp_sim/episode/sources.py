@@ -70,6 +70,9 @@ class Pick:
             instead of the stereo's triangulation.
         snap: The pick may sit just off a silhouette: stereo (and the true point) take the
             nearest surface within :attr:`EpisodeSettings.snap_px` of the pixel.
+        threshold: The map's own good-point threshold (a model file's operating point,
+            :attr:`GraspClassifier.pick_threshold`); None takes
+            :attr:`EpisodeSettings.threshold`.
     """
 
     prob: np.ndarray | None = None
@@ -77,6 +80,7 @@ class Pick:
     region: np.ndarray | None = None
     true_depth: bool = False
     snap: bool = False
+    threshold: float | None = None
 
 
 @runtime_checkable
@@ -116,8 +120,10 @@ class ClassifierSource:
         return cls(features, _shipped_classifier(features, perception))
 
     def propose(self, observation: Observation) -> Pick:
-        """The classifier's map; the pick snaps (its good points straddle silhouettes)."""
-        return Pick(prob=self.classifier.probability_map(observation.left), snap=True)
+        """The classifier's map and its own threshold, if it has one; the pick snaps (its
+        good points straddle silhouettes)."""
+        prob = self.classifier.probability_map(observation.left)
+        return Pick(prob=prob, snap=True, threshold=self.classifier.pick_threshold)
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,9 @@ class GraspClassifier:
         energy: Energy the features were computed with.
         fingerprint: Hex digest of the training data ("" if unknown).
         metrics: Training metrics (accuracy, log-loss, sizes, fit time).
-        metadata: Free-form provenance (dataset seed, size, ...), JSON-serialisable.
+        metadata: Free-form provenance (dataset seed, size, ...), JSON-serialisable; its
+            ``pick_threshold`` (written by ``train`` for maps of grasp outcomes) is the
+            model's own good-point threshold, see :attr:`pick_threshold`.
     """
 
     feature_set: FeatureSet
@@ -78,6 +80,18 @@ class GraspClassifier:
         object.__setattr__(self, "theta", theta)
         object.__setattr__(self, "bias", bias)
         object.__setattr__(self, "energy", get_energy(self.energy))
+
+    @property
+    def pick_threshold(self) -> float | None:
+        """The model's own good-point threshold, or None (the episode's ``threshold``).
+
+        A map trained on the hand-drawn regions is thresholded at the paper's 0.98; one
+        trained on simulated outcomes is P(the grasp holds), calibrated to how often grasps
+        hold (a third to a half of the candidates), which rarely reaches 0.98: its
+        operating point is "more likely to hold than not" (see ``training``).
+        """
+        value = self.metadata.get("pick_threshold")
+        return None if value is None else float(value)
 
     def logit_map(self, image: np.ndarray, *, engine: str = DEFAULT_ENGINE) -> np.ndarray:
         """Logit x·theta + bias of every pixel, shape (H, W), float32 (the dense map).
@@ -177,6 +191,13 @@ class GraspClassifier:
             raise ModelFileError(f"model file {path} names unknown energy {energy!r}")
         if not isinstance(metrics, dict) or not isinstance(metadata, dict):
             raise ModelFileError(f"model file {path}: metrics and metadata must be JSON objects")
+        threshold = metadata.get("pick_threshold")
+        if threshold is not None and not (
+            isinstance(threshold, (int, float)) and 0.0 < float(threshold) < 1.0
+        ):
+            raise ModelFileError(
+                f"model file {path}: pick_threshold must be a number in (0, 1), got {threshold!r}"
+            )
         return cls(fs, theta, bias, Energy(energy), str(raw["fingerprint"]), metrics, metadata)
 
 
