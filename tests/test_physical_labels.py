@@ -179,8 +179,9 @@ def test_outcome_auc_scores_the_candidates(two: gd.Dataset) -> None:
     from grasp_sim.vision import load_model
 
     clf = load_model("hyp12")
-    logit, y, on = candidate_logits(clf, two, [0, 1])
+    logit, y, on, near = candidate_logits(clf, two, [0, 1])
     assert len(logit) == len(y) == len(on) == 2 * CANDIDATES
+    assert near.all() and (near >= on).all()  # no background candidates in this set
     assert list(y) == two.physical_labels(0)["success"] + two.physical_labels(1)["success"]
     assert outcome_auc(clf, two, [0, 1])["holds"] == pytest.approx(float(np.mean(y)))
     geometry = geometry_auc(two, [0, 1])

@@ -128,11 +128,15 @@ def _auc_table(title: str, ds, n_images: int, rows: Mapping[str, dict]) -> list[
         f"## {title}: {n_images} images of `{ds.root.name}`, {n} candidates,"
         f" {_fmt(holds * 100, 1)}% held",
         "",
-        "| model | ROC-AUC | ROC-AUC on object |",
-        "|---|---:|---:|",
+        "All candidates; those near the object (on it or within the off-object band: a set"
+        " without background candidates has no others); those on it.",
+        "",
+        "| model | ROC-AUC | near the object | on the object |",
+        "|---|---:|---:|---:|",
     ]
     out += [
-        f"| {k} | {_fmt(r['roc_auc'])} | {_fmt(r['roc_auc_object'])} |" for k, r in rows.items()
+        f"| {k} | {_fmt(r['roc_auc'])} | {_fmt(r['roc_auc_near'])} | {_fmt(r['roc_auc_object'])} |"
+        for k, r in rows.items()
     ]
     return [*out, ""]
 

@@ -19,37 +19,44 @@ from grasp_sim.dataset import Dataset
 
 
 def candidate_logits(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.ndarray, ...]:
-    """(logits (N,), outcomes (N,) int8, on-object flags (N,) bool) over the candidates of
-    the images ``indices``."""
+    """(logits (N,), outcomes (N,) int8, on-object flags (N,) bool, near-object flags (N,)
+    bool: on the object or within the off-object band, i.e. not a background candidate)
+    over the candidates of the images ``indices``."""
+    from grasp_sim.dataset.physical import near_object
     from grasp_sim.training import candidate_pixels
     from grasp_sim.vision import materialize
 
-    logits, ys, on_obj = [], [], []
+    logits, ys, on_obj, near = [], [], [], []
     for i in indices:
         pixels, y = candidate_pixels(dataset, int(i))
         x = materialize(dataset.image(int(i)), clf.feature_set.name, pixels)
         logits.append(x.astype(np.float64) @ clf.theta + clf.bias)
         ys.append(y)
-        on_obj.append(dataset.object_mask(int(i))[pixels[:, 0], pixels[:, 1]])
-    return np.concatenate(logits), np.concatenate(ys), np.concatenate(on_obj)
+        mask = dataset.object_mask(int(i))
+        on_obj.append(mask[pixels[:, 0], pixels[:, 1]])
+        near.append(near_object(mask)[pixels[:, 0], pixels[:, 1]])
+    return tuple(np.concatenate(a) for a in (logits, ys, on_obj, near))
 
 
 def outcome_auc(clf, dataset: Dataset, indices: Iterable[int]) -> dict[str, float]:
     """ROC-AUC of the classifier against the grasp outcomes of the candidates.
 
     Returns:
-        ``roc_auc`` (all candidates), ``roc_auc_object`` (on-object ones), ``n``, ``holds``
-        (share of candidates that held); an AUC is nan where one outcome is missing.
+        ``roc_auc`` (all candidates), ``roc_auc_near`` (those on the object or within the
+        band: all of a set without background candidates), ``roc_auc_object`` (on-object
+        ones), ``n``, ``holds`` (share of candidates that held); an AUC is nan where one
+        outcome is missing.
     """
     from sklearn.metrics import roc_auc_score
 
-    logit, y, on = candidate_logits(clf, dataset, indices)
+    logit, y, on, near = candidate_logits(clf, dataset, indices)
 
     def auc(mask: np.ndarray) -> float:
         return float(roc_auc_score(y[mask], logit[mask])) if len(set(y[mask])) == 2 else np.nan
 
     return {
         "roc_auc": auc(np.ones(len(y), bool)),
+        "roc_auc_near": auc(near),
         "roc_auc_object": auc(on),
         "n": int(len(y)),
         "holds": float(np.mean(y)) if len(y) else np.nan,

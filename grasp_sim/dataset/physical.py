@@ -121,6 +121,15 @@ def episode_workspace(rig) -> np.ndarray:
     return workspace_roi(rig, s.scene.workspace_half_extent, s.roi_margin_m, s.roi_height_m)
 
 
+def near_object(object_mask: np.ndarray) -> np.ndarray:
+    """The silhouette grown by the off-object band (``OFF_OBJECT_BAND_PX`` at 640 px wide):
+    where on- and off-object candidates are drawn, (H, W) bool."""
+    obj = np.asarray(object_mask, bool)
+    band_px = max(1, round(OFF_OBJECT_BAND_PX * obj.shape[1] / 640))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * band_px + 1,) * 2)
+    return cv2.dilate(obj.astype(np.uint8), kernel).astype(bool)
+
+
 def sample_candidates(
     object_mask: np.ndarray,
     labels: LabelSpec,
@@ -144,9 +153,7 @@ def sample_candidates(
         such pixels), on-object ones first, background ones last.
     """
     obj = np.asarray(object_mask, bool)
-    band_px = max(1, round(OFF_OBJECT_BAND_PX * obj.shape[1] / 640))
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * band_px + 1,) * 2)
-    near = cv2.dilate(obj.astype(np.uint8), kernel).astype(bool)
+    near = near_object(obj)
     ring = near & ~obj
     n_off = int(round(labels.off_object_share * labels.candidates))
     n_bg = int(round(labels.background_share * labels.candidates))
