@@ -70,24 +70,18 @@ def write_atomic(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def write_png(path: str | Path, image: np.ndarray) -> Path:
-    """Writes an image as PNG, atomically (:func:`write_atomic`), creating its folder.
+def encode_png(image: np.ndarray) -> bytes:
+    """An image as PNG bytes.
 
     Args:
-        path: The PNG file.
-        image: RGB uint8 (H, W, 3), grey uint8 (H, W), or a bool mask (H, W), written
+        image: RGB uint8 (H, W, 3), grey uint8 (H, W), or a bool mask (H, W), encoded
             as 0/255.
 
-    Returns:
-        ``path``.
-
     Raises:
-        OutputDirError: The image cannot be encoded or the file cannot be written.
+        OutputDirError: The image cannot be encoded.
     """
     import cv2
 
-    path = Path(path)
-    ensure_parent(path)
     image = np.ascontiguousarray(image)
     if image.dtype == bool:
         image = image.astype(np.uint8) * 255
@@ -95,12 +89,31 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
         image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
     try:
         ok, buf = cv2.imencode(".png", image)
-        if ok:
-            write_atomic(path, buf.tobytes())
-    except (OSError, cv2.error) as exc:
-        raise OutputDirError(f"cannot write {path} ({exc})") from None
+    except cv2.error as exc:
+        shape = image.shape
+        raise OutputDirError(f"cannot encode an image of shape {shape} as PNG ({exc})") from None
     if not ok:
-        raise OutputDirError(f"cannot encode {path} as PNG")
+        raise OutputDirError(f"cannot encode an image of shape {image.shape} as PNG")
+    return buf.tobytes()
+
+
+def write_png(path: str | Path, image: np.ndarray) -> Path:
+    """Writes an image as PNG (:func:`encode_png`), atomically (:func:`write_atomic`),
+    creating its folder.
+
+    Returns:
+        ``path``.
+
+    Raises:
+        OutputDirError: The image cannot be encoded or the file cannot be written.
+    """
+    path = Path(path)
+    ensure_parent(path)
+    data = encode_png(image)
+    try:
+        write_atomic(path, data)
+    except OSError as exc:
+        raise OutputDirError(f"cannot write {path} ({exc})") from None
     return path
 
 

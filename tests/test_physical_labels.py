@@ -231,6 +231,33 @@ def test_background_labels_are_grasped_and_not_mixed(tmp_path: Path) -> None:
         _generate(tmp_path / "bg", labels=LABELS)
 
 
+def test_a_ray_made_set_equals_the_process_made_one(two: gd.Dataset, tmp_path: Path) -> None:
+    """--backend ray: Ray tasks render and grasp, this process writes their files; the
+    labels, images and fingerprint are those of the process backend's set."""
+    ray = _generate(tmp_path / "ray", per_class=2, workers=2, backend="ray")
+    assert ray.fingerprint == two.fingerprint
+    for i in range(2):
+        assert ray.physical_labels(i) == two.physical_labels(i)
+        assert np.array_equal(ray.image(i), two.image(i))
+    assert (ray.root / gd.MANIFEST_FILE).read_text() == (two.root / gd.MANIFEST_FILE).read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--address", "127.0.0.1:1"], "--address needs --backend ray"),
+        (["--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster"),
+    ],
+)
+def test_cli_dataset_bad_ray_arguments_exit_2(tmp_path: Path, capsys, args, needle) -> None:
+    """A Ray address without the Ray backend, or one nobody answers at: one line, exit 2,
+    no folder."""
+    code = cli_main(["dataset", "--out", str(tmp_path / "x"), "--per-class", "1", *args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and needle in err[0]
+    assert not (tmp_path / "x").exists()
+
+
 class _Candidates:
     """Physical labels of made-up candidates: a dataset's two reads the geometry uses."""
 

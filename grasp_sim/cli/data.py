@@ -23,8 +23,18 @@ def register(commands, bench) -> None:
     p.add_argument("--split", choices=("synthetic", "novel"), default="synthetic")
     p.add_argument("--seed", type=arguments.seed, default=0, help="scene seed (>= 0)")
     p.add_argument(
-        "--workers", type=arguments.positive_int, default=1, help="rendering processes (>= 1)"
+        "--workers",
+        type=arguments.positive_int,
+        default=1,
+        help="rendering processes, or images in flight on Ray (>= 1)",
     )
+    p.add_argument(
+        "--backend",
+        choices=("process", "ray"),
+        default="process",
+        help="process (this machine) or ray (a local Ray, or the cluster at --address)",
+    )
+    p.add_argument("--address", metavar="ADDR", help="Ray cluster address (with --backend ray)")
     p.add_argument("--classes", help="comma-separated subset of the split's classes")
     p.add_argument("--size", default="640x480", help="image size WxH (default 640x480)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -214,6 +224,17 @@ def _run_dataset(args: argparse.Namespace) -> int:
     width, height = _parse_size(args.size)
     labels = _label_spec(args)
     classes = [c.strip() for c in args.classes.split(",")] if args.classes else None
+    if args.address is not None and args.backend != "ray":
+        from grasp_sim.exceptions import GraspSimError
+
+        raise GraspSimError("--address needs --backend ray")
+    if args.backend == "ray":  # Ray missing or a dead address: one line before any file
+        from grasp_sim.experiments.guards import check_ray_address
+        from grasp_sim.experiments.ray_backend import import_ray
+
+        import_ray()
+        if args.address is not None:
+            check_ray_address(args.address)
     bar = _Bar(f"dataset {args.split}")
     t0 = time.perf_counter()
     try:
@@ -221,6 +242,7 @@ def _run_dataset(args: argparse.Namespace) -> int:
             args.out, split=args.split, per_class=args.per_class, paper=args.paper,
             seed=args.seed, workers=args.workers, classes=classes, width=width,
             height=height, progress=bar, perception=args.perception, labels=labels,
+            backend=args.backend, address=args.address,
         )  # fmt: skip
     finally:
         bar.close()

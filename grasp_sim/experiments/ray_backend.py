@@ -46,7 +46,7 @@ def run_ray(
     ray = import_ray()
     started_here = not ray.is_initialized()
     if started_here:
-        _init_ray(ray, address, workers)
+        init_ray(ray, address, workers)
     actor_class = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(TrialWorker)
     actors: set[Any] = set()
     starting: dict[Any, Any] = {}  # ready() ref -> actor
@@ -126,7 +126,13 @@ class TrialWorker:
         return execute_trial(self._trial_fn, trial, settings)
 
 
-def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
+def init_ray(ray: Any, address: str | None, workers: int | None) -> None:
+    """Starts a local Ray with ``workers`` CPUs (``address`` None) or joins a cluster, its
+    workers single-threaded (``WORKER_ENV``) and quiet.
+
+    Raises:
+        ConfigError: Ray cannot be started or the cluster cannot be reached.
+    """
     env = dict(WORKER_ENV)
     if address is None:
         # A local Ray's workers must import what this process imports (a test's trial
