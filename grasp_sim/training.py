@@ -82,8 +82,14 @@ class TrainSettings:
     pick_threshold: float | None = None
 
     def model_threshold(self) -> float | None:
-        """The pick threshold the trained model carries (see ``pick_threshold``)."""
+        """The pick threshold the trained model carries (see ``pick_threshold``).
+
+        Raises:
+            ConfigError: ``pick_threshold`` is not in (0, 1) (a model file would be refused).
+        """
         if self.pick_threshold is not None:
+            if not 0.0 < float(self.pick_threshold) < 1.0:
+                raise ConfigError(f"pick_threshold must be in (0, 1), got {self.pick_threshold}")
             return float(self.pick_threshold)
         return PHYSICAL_PICK_THRESHOLD if self.labels == LABEL_PHYSICAL else None
 

@@ -161,7 +161,7 @@ def test_training_fits_the_outcomes_and_refuses_missing_labels(two: gd.Dataset, 
         (["--labels", "physical", "--background-share", "1.2"], "--background-share"),
         (
             ["--labels", "physical", "--off-object-share", "0.5", "--background-share", "0.5"],
-            "leave no candidate on the object",
+            "candidates on the object",
         ),
     ],
 )
@@ -193,7 +193,7 @@ def test_background_candidates_come_from_the_workspace_beyond_the_band() -> None
     """Background candidates lie in the workspace, farther off the object than the band, and
     come last; without them the draws are those of a set made before them."""
     from grasp_sim.dataset.labels import OFF_OBJECT_BAND_PX
-    from grasp_sim.dataset.physical import sample_candidates
+    from grasp_sim.dataset.physical import near_object, sample_candidates
 
     obj = np.zeros((240, 320), bool)
     obj[100:140, 140:180] = True
@@ -205,10 +205,13 @@ def test_background_candidates_come_from_the_workspace_beyond_the_band() -> None
     on, ring, bg = pixels[:11], pixels[11:15], pixels[15:]
     assert obj[on[:, 1], on[:, 0]].all() and not obj[ring[:, 1], ring[:, 0]].any()
     u, v = bg[:, 0], bg[:, 1]
-    assert workspace[v, u].all()
-    band = OFF_OBJECT_BAND_PX * 320 / 640
-    gap = np.maximum(np.maximum(140 - u, u - 179), np.maximum(100 - v, v - 139))
-    assert (gap > band - 1).all()
+    assert workspace[v, u].all() and not near_object(obj)[v, u].any()
+    band = OFF_OBJECT_BAND_PX * 320 / 640  # the ring lies within the band of the object
+    gap = np.maximum(
+        np.maximum(140 - ring[:, 0], ring[:, 0] - 179),
+        np.maximum(100 - ring[:, 1], ring[:, 1] - 139),
+    )
+    assert (gap <= band).all()
     plain = label_spec("physical", candidates=20, off_object_share=0.2)
     before = sample_candidates(obj, plain, np.random.default_rng(1))
     assert "background_share" not in plain.identity() and spec.identity()["background_share"]
@@ -263,14 +266,19 @@ class _Candidates:
 
     def __init__(self, points: np.ndarray, success: np.ndarray, base=(0.1, -0.2, 0.75)):
         self.entries = [{"object_pose": {"pos": list(base)}}]
-        self.labels = {"points": points.tolist(), "success": [int(v) for v in success]}
+        self.labels = {
+            "pixels": [[0, 0]] * len(points),
+            "points": points.tolist(),
+            "success": [int(v) for v in success],
+        }
 
     def physical_labels(self, i: int) -> dict:
         return self.labels
 
 
 def test_candidate_geometry_is_the_point_relative_to_the_object(two: gd.Dataset) -> None:
-    """Height, offset towards the hand (-y), along the approach (+x) and off the axis."""
+    """Height, offset towards the hand (-y, along the approach), across it (+x), off the
+    axis; near_only drops no candidate of a set without background ones."""
     from grasp_sim.analysis.outcomes import candidate_geometry
 
     X, y = candidate_geometry(two, [0])
@@ -278,6 +286,7 @@ def test_candidate_geometry_is_the_point_relative_to_the_object(two: gd.Dataset)
     x, yy, z = next(p for p in points if p is not None)
     assert X.shape[1] == 4 and len(X) == len(y)
     assert X[0] == pytest.approx([z - bz, by - yy, x - bx, np.hypot(x - bx, yy - by)])
+    assert np.array_equal(candidate_geometry(two, [0], near_only=True)[0], X)
 
 
 def test_geometry_models_learn_a_height_band_and_not_noise() -> None:

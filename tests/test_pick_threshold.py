@@ -14,7 +14,7 @@ import pytest
 from grasp_sim.cli import main as cli_main
 from grasp_sim.episode import EpisodeSettings, run_episode
 from grasp_sim.episode.sources import ClassifierSource
-from grasp_sim.exceptions import ModelFileError
+from grasp_sim.exceptions import ConfigError, ModelFileError
 from grasp_sim.training import PHYSICAL_PICK_THRESHOLD, TrainSettings
 from grasp_sim.vision import GraspClassifier, load_model
 
@@ -35,6 +35,8 @@ def test_training_on_outcomes_writes_its_operating_point() -> None:
     assert TrainSettings(labels="physical", pick_threshold=0.7).model_threshold() == 0.7
     assert TrainSettings(labels="grasp").model_threshold() is None
     assert TrainSettings(labels="both").model_threshold() is None
+    with pytest.raises(ConfigError, match="pick_threshold"):
+        TrainSettings(labels="physical", pick_threshold=1.5).model_threshold()
     assert load_model("hyp12").pick_threshold is None  # the shipped models: the paper's 0.98
 
 
@@ -55,6 +57,43 @@ def test_episode_thresholds_a_map_at_its_models_point() -> None:
     assert held.extra["threshold"] == plain.extra["threshold"] == 0.98
     assert own.extra["n_good_points"] > held.extra["n_good_points"]
     assert held.extra["n_good_points"] == plain.extra["n_good_points"]
+
+
+def test_pick_outcomes_threshold_a_map_at_its_models_point() -> None:
+    """The picks report's pixel rule takes the model's own threshold, as an episode does."""
+    from grasp_sim.analysis.pick_outcomes import PickLabeller
+
+    prob = np.full((60, 80), 0.6)
+    labeller = PickLabeller({}, EpisodeSettings(roi_margin_m=None, min_region_px=1))
+    assert labeller.pick(prob, None, 0.5) == (79, 0)
+    assert labeller.pick(prob, None, None) is None  # the episode's 0.98
+    off = PickLabeller({}, EpisodeSettings(roi_margin_m=None, model_thresholds=False))
+    assert off.pick(prob, None, 0.5) is None
+
+
+@pytest.mark.parametrize("bad", ["0.5", 2.0, 0.0, True])
+def test_a_predictors_bad_pick_threshold_is_its_error(bad) -> None:
+    """A predictor's Pick with a threshold that is not a number in (0, 1) is refused."""
+    from grasp_sim.episode.predictors import as_pick
+    from grasp_sim.episode.sources import Pick
+    from grasp_sim.exceptions import PredictorError
+
+    prob = np.zeros((4, 4))
+    with pytest.raises(PredictorError, match="threshold"):
+        as_pick(Pick(prob=prob, threshold=bad), (4, 4), "mine")
+    assert as_pick(Pick(prob=prob, threshold=0.4), (4, 4), "mine").threshold == 0.4
+
+
+def test_cli_episode_threshold_holds_every_map_to_it() -> None:
+    """`episode --threshold T` turns the model files' own thresholds off."""
+    from grasp_sim.cli import build_parser
+    from grasp_sim.cli.episode import _settings
+
+    args = build_parser().parse_args(
+        ["episode", "--object", "mug", "--features", "full", "--threshold", "0.9"]
+    )
+    s = _settings(args)
+    assert s.threshold == 0.9 and not s.model_thresholds
 
 
 def _rewrite_metadata(src: Path, dst: Path, **changes) -> None:

@@ -71,25 +71,29 @@ def outcome_report(
         check_labels(ds, "physical")
         rows = {name: outcome_auc(clf, ds, idx) for name, clf in clfs.items()}
         geometry = geometry_auc(ds, idx)
+        geometry_near = geometry_auc(ds, idx, near_only=True)
         fit = geometry_model_auc(fitted, ds, idx)
+        fit_near = geometry_model_auc(fitted, ds, idx, near_only=True)
         data["auc"][title] = {
             "dataset": str(ds.root), "images": len(idx), "rows": rows, "geometry": geometry,
-            "geometry_models": fit,
+            "geometry_near": geometry_near, "geometry_models": fit,
+            "geometry_models_near": fit_near,
         }  # fmt: skip
         lines += _auc_table(title, ds, len(idx), rows)
         lines += [
-            "References that see 3-D, not the image: ROC-AUC of the candidate's height above"
-            f" the object's base {_fmt(geometry['height'])}, of its offset towards the"
-            f" approaching hand (-y) {_fmt(geometry['towards_hand'])}.",
+            "References that see 3-D, not the image (all candidates; near the object): ROC-AUC"
+            f" of the candidate's height above the object's base {_fmt(geometry['height'])};"
+            f" {_fmt(geometry_near['height'])}, of its offset towards the approaching hand"
+            f" (-y) {_fmt(geometry['towards_hand'])}; {_fmt(geometry_near['towards_hand'])}.",
             "",
         ]
         if fit:
             lines += [
                 "Fitted on the training images' candidates to their true 3-D point relative to"
-                " the object (height, offsets towards the hand and along the approach, distance"
-                " from the object's axis): logistic regression on those and their squares and"
-                f" products {_fmt(fit['logistic'])}, gradient-boosted trees"
-                f" {_fmt(fit['boosted'])}.",
+                " the object (height, offsets towards the hand and across the approach,"
+                " distance from the object's axis): logistic regression on those and their"
+                f" squares and products {_fmt(fit['logistic'])}; {_fmt(fit_near['logistic'])},"
+                f" gradient-boosted trees {_fmt(fit['boosted'])}; {_fmt(fit_near['boosted'])}.",
                 "",
             ]
         measures = _paper_measure(clfs, ds, idx)

@@ -63,34 +63,44 @@ def outcome_auc(clf, dataset: Dataset, indices: Iterable[int]) -> dict[str, floa
     }
 
 
-GEOMETRY_FEATURES = ("height", "towards_hand", "along_approach", "off_axis")
+GEOMETRY_FEATURES = ("height", "towards_hand", "across_approach", "off_axis")
 
 
-def candidate_geometry(dataset: Dataset, indices: Iterable[int]) -> tuple[np.ndarray, np.ndarray]:
+def candidate_geometry(
+    dataset: Dataset, indices: Iterable[int], near_only: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """3-D facts of each candidate that no image feature is given, from its true point and
     the object's pose: (X (N, 4) [m] in the order of :data:`GEOMETRY_FEATURES`, outcomes
     (N,) int). ``height`` is above the object's base, ``towards_hand`` how far it lies -y
-    from the object's origin (towards the approaching hand), ``along_approach`` +x, and
-    ``off_axis`` its horizontal distance from the object's vertical axis. Candidates
-    without a finite depth are left out."""
+    from the object's origin (along the approach, towards the hand that comes from -y),
+    ``across_approach`` its offset +x, and ``off_axis`` its horizontal distance from the
+    object's vertical axis. Candidates without a finite depth are left out, and with
+    ``near_only`` those beyond the off-object band (background candidates)."""
+    from grasp_sim.dataset.physical import near_object
+
     rows, ys = [], []
     for i in indices:
         labels, base = dataset.physical_labels(int(i)), dataset.entries[int(i)]["object_pose"]
+        near = near_object(dataset.object_mask(int(i))) if near_only else None
         bx, by, bz = base["pos"]
-        for point, y in zip(labels["points"], labels["success"], strict=True):
-            if point is not None:
+        for (u, v), point, y in zip(
+            labels["pixels"], labels["points"], labels["success"], strict=True
+        ):
+            if point is not None and (near is None or near[v, u]):
                 x, yy, z = point
                 rows.append((z - bz, by - yy, x - bx, float(np.hypot(x - bx, yy - by))))
                 ys.append(y)
     return np.array(rows, float).reshape(-1, len(GEOMETRY_FEATURES)), np.array(ys, int)
 
 
-def geometry_auc(dataset: Dataset, indices: Iterable[int]) -> dict[str, float]:
+def geometry_auc(
+    dataset: Dataset, indices: Iterable[int], near_only: bool = False
+) -> dict[str, float]:
     """ROC-AUC of two 3-D facts of a candidate against its outcome (references that no image
     feature is given, :func:`candidate_geometry`): ``height`` and ``towards_hand``."""
     from sklearn.metrics import roc_auc_score
 
-    X, y = candidate_geometry(dataset, indices)
+    X, y = candidate_geometry(dataset, indices, near_only)
     if len(set(y)) < 2:
         return {"height": np.nan, "towards_hand": np.nan}
     return {
@@ -129,12 +139,16 @@ def geometry_models(dataset: Dataset, indices: Iterable[int], seed: int = 0) -> 
 
 
 def geometry_model_auc(
-    models: Mapping[str, object], dataset: Dataset, indices: Iterable[int]
+    models: Mapping[str, object],
+    dataset: Dataset,
+    indices: Iterable[int],
+    near_only: bool = False,
 ) -> dict[str, float]:
-    """ROC-AUC of each :func:`geometry_models` classifier on the candidates of ``indices``."""
+    """ROC-AUC of each :func:`geometry_models` classifier on the candidates of ``indices``
+    (with ``near_only``, those on the object or within the band)."""
     from sklearn.metrics import roc_auc_score
 
-    X, y = candidate_geometry(dataset, indices)
+    X, y = candidate_geometry(dataset, indices, near_only)
     if len(set(y)) < 2:
         return {name: np.nan for name in models}
     return {name: float(roc_auc_score(y, m.predict_proba(X)[:, 1])) for name, m in models.items()}

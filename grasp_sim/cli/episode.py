@@ -135,7 +135,8 @@ def _settings(args):
             from grasp_sim.exceptions import ConfigError
 
             raise ConfigError(f"--threshold must be in [0, 1], got {args.threshold}")
-        s = dataclasses.replace(s, threshold=args.threshold)
+        # An explicit threshold holds every map to it, a model file's own one included.
+        s = dataclasses.replace(s, threshold=args.threshold, model_thresholds=False)
     s = dataclasses.replace(s, motion=_motion(args))
     return s.with_protocol(args.protocol, args.criterion)
 

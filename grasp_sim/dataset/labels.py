@@ -120,10 +120,11 @@ def label_spec(
         raise GraspSimError(f"--off-object-share must be in [0, 1), got {off_object_share}")
     if not 0.0 <= background_share < 1.0:
         raise GraspSimError(f"--background-share must be in [0, 1), got {background_share}")
-    if off_object_share + background_share >= 1.0:
+    n = int(candidates)
+    if n - round(off_object_share * n) - round(background_share * n) < 1:
         raise GraspSimError(
             f"--off-object-share {off_object_share} and --background-share {background_share}"
-            " leave no candidate on the object (their sum must be below 1)"
+            f" leave none of {n} candidates on the object"
         )
     episode = EpisodeSettings()
     return LabelSpec(

@@ -144,9 +144,18 @@ def as_pick(result: Any, shape: tuple[int, int], name: str) -> Pick:
         name: The predictor, for the message.
 
     Raises:
-        PredictorError: Not a Pick, a map of ``shape`` in [0, 1], a pixel in the image or None.
+        PredictorError: Not a Pick, a map of ``shape`` in [0, 1], a pixel in the image or None;
+            a Pick whose ``threshold`` is not a number in (0, 1).
     """
     if isinstance(result, Pick):
+        t = result.threshold
+        if t is not None and not (
+            isinstance(t, (int, float, np.floating)) and not isinstance(t, bool) and 0.0 < t < 1.0
+        ):
+            raise PredictorError(
+                f"predictor {name!r} returned a Pick whose threshold is {t!r}: a number in (0, 1)"
+                " or None"
+            )
         return result
     if result is None:
         return Pick()
