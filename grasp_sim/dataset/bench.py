@@ -16,6 +16,8 @@ from grasp_sim.dataset.plan import jobs, plan
 
 BENCH_CLASSES = ("mug", "cereal_bowl", "stapler", "tea_cup")  # one image each, cycled
 BENCH_SEED = 100
+# The set the issue sized the target by: 1,000 images of 50 candidates each.
+PROJECTED_IMAGES, PROJECTED_CANDIDATES = 1000, 50
 
 
 def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
@@ -26,7 +28,9 @@ def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
     Returns:
         JSON-ready row: ``workers``, ``images``, ``candidates``, ``wall_s``,
         ``candidates_per_s`` (all of it, worker start-up included), ``steady_candidates_per_s``
-        (after the first image finished) and ``profile`` (:func:`profile_image`).
+        (after the first image finished), ``projected_1000x50_min`` (minutes a set of
+        1,000 images of 50 candidates would take at the steady rate) and ``profile``
+        (:func:`profile_image`).
     """
     per_class = -(-max(images, 1) // len(BENCH_CLASSES))
     stamps: list[float] = []
@@ -50,6 +54,9 @@ def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
         "wall_s": round(wall, 2),
         "candidates_per_s": round(n / wall, 2),
         "steady_candidates_per_s": round(steady, 2),
+        "projected_1000x50_min": round(PROJECTED_IMAGES * PROJECTED_CANDIDATES / steady / 60, 1)
+        if steady > 0
+        else None,
         "profile": profile_image(labels),
     }
 
@@ -112,7 +119,8 @@ def format_row(row: dict) -> str:
     return (
         f"workers {row['workers']}: {row['candidates']} labelled candidates on {row['images']}"
         f" images in {row['wall_s']} s = {row['candidates_per_s']}/s"
-        f" ({row['steady_candidates_per_s']}/s after the first image); one image: build"
+        f" ({row['steady_candidates_per_s']}/s after the first image: 1,000 images of 50"
+        f" in {row['projected_1000x50_min']} min); one image: build"
         f" {p['build_s']} s, settle {p['settle_s']} s, render {p['render_s']} s, a grasp"
         f" {p['grasp_s_mean']} s ({p['grasp_steps_mean']:.0f} physics steps,"
         f" {p['steps_per_wall_s']:.0f} steps/s)"
