@@ -16,8 +16,13 @@
   parallel gripper (the Panda's, a URDF robot's), with its :class:`GripperDrive`.
 """
 
-from grasp_sim.control.grasp import GraspExecutor, GraspProgress, execute_grasp
-from grasp_sim.control.grasp_settings import DEFAULT_GRASP, GraspResult, GraspSettings
+from grasp_sim.control.grasp import GraspExecutor, execute_grasp
+from grasp_sim.control.grasp_settings import (
+    DEFAULT_GRASP,
+    GraspProgress,
+    GraspResult,
+    GraspSettings,
+)
 from grasp_sim.control.hand_drive import DEFAULT_HAND_DRIVE, HandDrive, HandDriveSettings
 from grasp_sim.control.holding import contact_normals, opposing, perturb
 from grasp_sim.control.parallel_grasp import GripperDrive, ParallelGraspExecutor

@@ -16,13 +16,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from grasp_sim.control.grasp_settings import DEFAULT_GRASP, GraspResult, GraspSettings
-from grasp_sim.control.holding import contact_normals, judge_hold, perturb
+from grasp_sim.control.grasp_settings import (
+    DEFAULT_GRASP,
+    GraspProgress,
+    GraspResult,
+    GraspSettings,
+)
+from grasp_sim.control.holding import judge_grasp, perturb
 from grasp_sim.control.runner import ArmRunner, SimUnstable, hold, line, smooth
 from grasp_sim.control.touch import lowest_z, top_tries
 from grasp_sim.failures import Failure
@@ -34,30 +39,6 @@ Touches = tuple[frozenset[str], frozenset[str]]  # (came down on the object, tou
 # Sent to the tries from above for a try IK cannot reach: fingers on both sides of the
 # object, so the next try takes the next hand turn.
 UNREACHABLE_TOUCHES = (frozenset({"f1", "f3"}), frozenset())
-
-
-@dataclass
-class GraspProgress:
-    """What an executor has done so far: the plan it follows, IK spent, approaches made.
-
-    Attributes:
-        t0: Wall clock when the executor was built [s] (``time.perf_counter``).
-        sim0: Simulated time when the executor was built [s].
-        plan: The plan the hand follows (the latest reachable try's); None before planning.
-        ik_s: Wall time spent in IK [s].
-        ik_pos_err_m: Largest tool position error of the IK solutions used [m].
-        attempts: Approaches made, counting the one under way.
-        struck: The robot (arm or hand) touched the object while moving to the pre-grasp or
-            pre-shaping there, before any approach (a plan a real robot could not follow).
-    """
-
-    t0: float
-    sim0: float
-    plan: GraspPlan | None = None
-    ik_s: float = 0.0
-    ik_pos_err_m: float = 0.0
-    attempts: int = 1
-    struck: bool = False
 
 
 class GraspExecutor:
@@ -451,10 +432,6 @@ class GraspExecutor:
         high = lowest_z(self.model, self.data, self.body) - layout.TABLE_TOP_Z
         return high >= self.settings.success_height_m
 
-    def normals(self) -> dict[str, np.ndarray]:
-        """The push direction of each hand part (f1, f2, f3, palm) touching the object."""
-        return contact_normals(self.model, self.data, self.parts, self.body)
-
     def judge(self, lifted: bool, z0: float) -> GraspResult:
         """The result at the end: success, ``dropped`` (held after the lift, not now) or
         ``missed``, by the settings' criterion.
@@ -463,41 +440,17 @@ class GraspExecutor:
             lifted: The object was held at the end of the lift.
             z0: The object's lowest point before the grasp [m].
         """
-        held, normals = self.held(), self.normals()
-        lift_m = lowest_z(self.model, self.data, self.body) - z0
-        v = judge_hold(held, normals, self.settings.criterion, lifted, lift_m)
+        m, d, crit = self.model, self.data, self.settings.criterion
+        v = judge_grasp(m, d, self.body, self.parts, self.held(), crit, lifted, z0)
         return self.result(
             v.failure, touching=v.touching, lift_m=v.lift_m, opposite=v.opposite, parts=v.parts
         )
 
-    def result(
-        self,
-        failure: Failure | None,
-        *,
-        touching: bool,
-        lift_m: float,
-        opposite: bool = False,
-        parts: tuple[str, ...] = (),
-    ) -> GraspResult:
-        """The GraspResult of the grasp so far, ending with ``failure`` (None: success)."""
-        g, p = self.progress, self.progress.plan
-        return GraspResult(
-            success=failure is None,
-            failure=None if failure is None else failure.value,
-            lift_m=lift_m,
-            touching=touching,
-            ik_pos_err_m=g.ik_pos_err_m,
-            sim_s=time.perf_counter() - g.t0,
-            ik_s=g.ik_s,
-            sim_time_s=self.data.time - g.sim0,
-            frames=self.runner.frames,
-            attempts=g.attempts,
-            q_grasp=p.grasp if p is not None and p.reachable else np.zeros(0),
-            opposing=opposite,
-            parts=tuple(sorted(parts)),
-            struck_before_approach=g.struck,
-            stages={k: (v[0], v[1]) for k, v in self.runner.stages.items()},
-        )
+    def result(self, failure: Failure | None, **end: Any) -> GraspResult:
+        """The GraspResult of the grasp so far, ending with ``failure`` (None: success);
+        ``end`` holds the end state as :meth:`GraspProgress.result` takes it."""
+        r = self.runner
+        return self.progress.result(failure, self.data.time, r.frames, stages=r.stages, **end)
 
 
 def execute_grasp(

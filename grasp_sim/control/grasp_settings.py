@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -165,3 +168,69 @@ class GraspResult:
     parts: tuple[str, ...] = ()
     struck_before_approach: bool = False
     stages: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+
+@dataclass
+class GraspProgress:
+    """What an executor has done so far: the plan it follows, IK spent, approaches made.
+
+    Attributes:
+        t0: Wall clock when the executor was built [s] (``time.perf_counter``).
+        sim0: Simulated time when the executor was built [s].
+        plan: The plan the hand follows (the latest reachable try's); None before planning.
+            Anything with ``grasp`` (joint angles) and ``reachable``.
+        ik_s: Wall time spent in IK [s].
+        ik_pos_err_m: Largest tool position error of the IK solutions used [m].
+        attempts: Approaches made, counting the one under way.
+        struck: The robot (arm or hand) touched the object while moving to the pre-grasp or
+            pre-shaping there, before any approach (a plan a real robot could not follow).
+    """
+
+    t0: float
+    sim0: float
+    plan: Any = None
+    ik_s: float = 0.0
+    ik_pos_err_m: float = 0.0
+    attempts: int = 1
+    struck: bool = False
+
+    def result(
+        self,
+        failure: Any,
+        sim_time: float,
+        frames: int,
+        *,
+        touching: bool,
+        lift_m: float,
+        opposite: bool = False,
+        parts: Sequence[str] = (),
+        stages: Mapping[str, Sequence[float]] | None = None,
+    ) -> GraspResult:
+        """The GraspResult of the grasp so far, ending with ``failure`` (a
+        :class:`~grasp_sim.failures.Failure`; None: success).
+
+        Args:
+            failure: How it failed, or None.
+            sim_time: The simulated time now [s] (``data.time``).
+            frames: Frame callbacks made so far.
+            touching, lift_m, opposite, parts: The end state (see :class:`GraspResult`).
+            stages: Stage -> (wall time [s], simulated time [s]) (the runner's), if kept.
+        """
+        p = self.plan
+        return GraspResult(
+            success=failure is None,
+            failure=None if failure is None else failure.value,
+            lift_m=lift_m,
+            touching=touching,
+            ik_pos_err_m=self.ik_pos_err_m,
+            sim_s=time.perf_counter() - self.t0,
+            ik_s=self.ik_s,
+            sim_time_s=sim_time - self.sim0,
+            frames=frames,
+            attempts=self.attempts,
+            q_grasp=p.grasp if p is not None and p.reachable else np.zeros(0),
+            opposing=opposite,
+            parts=tuple(sorted(parts)),
+            struck_before_approach=self.struck,
+            stages={k: (v[0], v[1]) for k, v in (stages or {}).items()},
+        )

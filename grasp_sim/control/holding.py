@@ -10,6 +10,7 @@ import numpy as np
 
 from grasp_sim.control.protocols import Criterion
 from grasp_sim.control.runner import ArmRunner, hold
+from grasp_sim.control.touch import lowest_z
 from grasp_sim.failures import Failure
 
 GRAVITY = 9.81  # [m/s^2]
@@ -110,6 +111,32 @@ class Verdict:
     lift_m: float
     opposite: bool
     parts: tuple[str, ...]
+
+
+def judge_grasp(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    body: int,
+    parts: Mapping[str, Sequence[int]],
+    held: tuple[bool, bool],
+    criterion: Criterion,
+    lifted: bool,
+    z0: float,
+) -> Verdict:
+    """The verdict of a grasp at its end (:func:`judge_hold`), from the scene: the hand
+    parts' contact normals on the object and how far its lowest point rose from ``z0``.
+
+    Args:
+        model, data: The scene.
+        body: The object's body id.
+        parts: Hand part name -> its body ids.
+        held: (held high enough, touching the hand) now.
+        criterion: The success criterion.
+        lifted: The object was held at the end of the lift.
+        z0: The object's lowest point before the grasp [m].
+    """
+    normals = contact_normals(model, data, parts, body)
+    return judge_hold(held, normals, criterion, lifted, lowest_z(model, data, body) - z0)
 
 
 def judge_hold(

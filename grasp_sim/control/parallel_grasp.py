@@ -14,12 +14,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from grasp_sim.control.grasp_settings import DEFAULT_GRASP, GraspResult, GraspSettings
-from grasp_sim.control.holding import contact_normals, judge_hold, perturb
+from grasp_sim.control.grasp_settings import (
+    DEFAULT_GRASP,
+    GraspProgress,
+    GraspResult,
+    GraspSettings,
+)
+from grasp_sim.control.holding import judge_grasp, perturb
 from grasp_sim.control.runner import ArmRunner, SimUnstable, hold, line, smooth
 from grasp_sim.control.touch import lowest_z
 from grasp_sim.failures import Failure
@@ -81,7 +87,7 @@ class ParallelGraspExecutor:
         on_frame: Callable[[mujoco.MjData], None] | None = None,
         frame_every: int = 20,
     ):
-        self.t0, self.sim0 = time.perf_counter(), data.time
+        self.progress = GraspProgress(t0=time.perf_counter(), sim0=data.time)
         self.model, self.data, self.robot, self.settings = model, data, robot, settings
         self.approach_settings = approach
         self.at = RobotIndices.from_model(model, robot)
@@ -93,9 +99,6 @@ class ParallelGraspExecutor:
         self.runner = ArmRunner.for_grasp(
             model, data, self.at, settings, rng, on_frame, frame_every, hand=drive
         )
-        self.plan: GripperPlan | None = None
-        self.ik_s = 0.0
-        self.struck = False
 
     def run(
         self,
@@ -123,7 +126,7 @@ class ParallelGraspExecutor:
             raise ValueError(f"target_world must be a finite (3,) point, got {target_world!r}")
         t = time.perf_counter()
         s = self.settings
-        self.plan = p = plan_gripper_grasp(
+        self.progress.plan = p = plan_gripper_grasp(
             self.robot,
             target,
             approach=self.approach_settings,
@@ -133,9 +136,11 @@ class ParallelGraspExecutor:
             view_from=view_from,
             centre_xy=centre_xy,
         )
-        self.ik_s = time.perf_counter() - t
+        self.progress.ik_s = time.perf_counter() - t
+        self.progress.ik_pos_err_m = p.ik_pos_err_m
         if not p.reachable:
-            return self.result(Failure.IK_UNREACHABLE, touching=False, lift_m=0.0, attempts=0)
+            self.progress.attempts = 0
+            return self.result(Failure.IK_UNREACHABLE, touching=False, lift_m=0.0)
         z0 = lowest_z(self.model, self.data, self.body)
         try:
             self.steps(p)
@@ -164,8 +169,8 @@ class ParallelGraspExecutor:
 
     def watch_strike(self) -> bool:
         """Notes a touch of the object by the robot before the approach (never stops)."""
-        if not self.struck:
-            self.struck = (
+        if not self.progress.struck:
+            self.progress.struck = (
                 hand.body_contacts(self.model, self.data, self.at.robot_bodies, self.body) > 0
             )
         return False
@@ -178,38 +183,13 @@ class ParallelGraspExecutor:
 
     def judge(self, lifted: bool, z0: float) -> GraspResult:
         """Success, ``dropped`` (held after the lift, not now) or ``missed``, by the criterion."""
-        held, normals = self.held(), contact_normals(self.model, self.data, self.parts, self.body)
-        lift_m = lowest_z(self.model, self.data, self.body) - z0
-        v = judge_hold(held, normals, self.settings.criterion, lifted, lift_m)
+        m, d, crit = self.model, self.data, self.settings.criterion
+        v = judge_grasp(m, d, self.body, self.parts, self.held(), crit, lifted, z0)
         return self.result(
             v.failure, touching=v.touching, lift_m=v.lift_m, opposite=v.opposite, parts=v.parts
         )
 
-    def result(
-        self,
-        failure: Failure | None,
-        *,
-        touching: bool,
-        lift_m: float,
-        opposite: bool = False,
-        parts: tuple[str, ...] = (),
-        attempts: int = 1,
-    ) -> GraspResult:
-        """The GraspResult of the grasp, ending with ``failure`` (None: success)."""
-        p = self.plan
-        return GraspResult(
-            success=failure is None,
-            failure=None if failure is None else failure.value,
-            lift_m=lift_m,
-            touching=touching,
-            ik_pos_err_m=p.ik_pos_err_m if p is not None else 0.0,
-            sim_s=time.perf_counter() - self.t0,
-            ik_s=self.ik_s,
-            sim_time_s=self.data.time - self.sim0,
-            frames=self.runner.frames,
-            attempts=attempts,
-            q_grasp=p.grasp if p is not None and p.reachable else np.zeros(0),
-            opposing=opposite,
-            parts=tuple(sorted(parts)),
-            struck_before_approach=self.struck,
-        )
+    def result(self, failure: Failure | None, **end: Any) -> GraspResult:
+        """The GraspResult of the grasp, ending with ``failure`` (None: success); ``end``
+        holds the end state as :meth:`GraspProgress.result` takes it (no stage timings)."""
+        return self.progress.result(failure, self.data.time, self.runner.frames, **end)
