@@ -87,12 +87,12 @@ def test_a_predictors_bad_pick_threshold_is_its_error(bad) -> None:
 def test_cli_episode_threshold_holds_every_map_to_it() -> None:
     """`episode --threshold T` turns the model files' own thresholds off."""
     from grasp_sim.cli import build_parser
-    from grasp_sim.cli.episode import _settings
+    from grasp_sim.cli.episode import settings_from_args
 
     args = build_parser().parse_args(
         ["episode", "--object", "mug", "--features", "full", "--threshold", "0.9"]
     )
-    s = _settings(args)
+    s = settings_from_args(args)
     assert s.threshold == 0.9 and not s.model_thresholds
 
 

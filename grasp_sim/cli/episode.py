@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from grasp_sim.cli import arguments
 
 if TYPE_CHECKING:
-    from grasp_sim.episode import EpisodeArtifacts
+    from grasp_sim.episode import EpisodeArtifacts, EpisodeSettings
 
 
 def register(commands, bench) -> None:
@@ -120,7 +120,12 @@ def _motion(args):
     return MotionSettings(**{k: v for k, v in given.items() if v is not None})
 
 
-def _settings(args):
+def settings_from_args(args) -> EpisodeSettings:
+    """The episode settings ``grasp-sim episode``'s arguments ask for.
+
+    Raises:
+        ConfigError, UnknownNameError: A bad threshold, camera preset, robot or motion.
+    """
     import dataclasses
 
     from grasp_sim.episode import EpisodeSettings
@@ -147,7 +152,7 @@ def _run_episode(args: argparse.Namespace) -> int:
     from grasp_sim.output_files import check_output_file
 
     models = {} if args.models is None else models_in_dir([args.features], args.models)
-    settings = _settings(args)
+    settings = settings_from_args(args)
     size = (settings.scene.width, settings.scene.height)
     arm = resolve_arm(
         args.features, models.get(args.features), image_size=size, perception=settings.perception
