@@ -64,9 +64,8 @@ class PickLabeller:
         from grasp_sim.episode.picking import choose_grasp_pixel, good_in_workspace
 
         s = self.settings
-        if threshold is None or not s.model_thresholds:
-            threshold = s.threshold
-        return choose_grasp_pixel(good_in_workspace(prob, threshold, rig, s), s.min_region_px)
+        good = good_in_workspace(prob, s.map_threshold(threshold), rig, s)
+        return choose_grasp_pixel(good, s.min_region_px)
 
     @staticmethod
     def outcome(lab, rig, depth, pixel, whole, rng, point) -> dict:

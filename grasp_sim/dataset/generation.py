@@ -96,8 +96,11 @@ def generate(
         if progress:
             progress(len(rows), spec.size)
         with open(out / MANIFEST_FILE, "a") as log:
-            render = _render_ray if backend == "ray" else _render_all
-            for row in render(todo, spec, out, workers, address):
+            if backend == "ray":
+                rendered = _render_ray(todo, spec, out, workers, address)
+            else:
+                rendered = _render_all(todo, spec, out, workers)
+            for row in rendered:
                 rows[row["index"]] = row
                 log.write(json.dumps(row, sort_keys=True) + "\n")
                 log.flush()
@@ -108,9 +111,7 @@ def generate(
     return load_dataset(out)
 
 
-def _render_all(
-    todo: list[Job], spec: DatasetSpec, out: Path, workers: int, address: str | None = None
-) -> Iterator[dict]:
+def _render_all(todo: list[Job], spec: DatasetSpec, out: Path, workers: int) -> Iterator[dict]:
     """Renders the jobs, yielding manifest rows as images finish (any order)."""
     if not todo:
         return

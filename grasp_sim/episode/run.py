@@ -381,10 +381,8 @@ class _EpisodeRun:
         settings' ``model_thresholds`` off, takes the settings' ``threshold``.
         """
         s = self.settings
-        if threshold is not None and s.model_thresholds:
-            self.log.extra["threshold"] = float(threshold)
-        else:
-            threshold = s.threshold
+        threshold = s.map_threshold(threshold)
+        self.log.extra["threshold"] = threshold
         good = good_in_workspace(prob, threshold, obs.rig, s)
         pixel = choose_grasp_pixel(good, s.min_region_px)
         self.log.extra["max_prob"] = float(prob.max())

@@ -106,6 +106,12 @@ class EpisodeSettings:
                 f"not on robot {self.robot!r} (use open_loop or predictive)"
             )
 
+    def map_threshold(self, own: float | None) -> float:
+        """The good-point threshold of a map whose own threshold is ``own`` (a model
+        file's, None if it has none): ``own`` under ``model_thresholds``, else
+        ``threshold``."""
+        return float(own) if own is not None and self.model_thresholds else self.threshold
+
     @property
     def protocol(self) -> str:
         """The protocol's name (``paper``, ``touch_retry``)."""
