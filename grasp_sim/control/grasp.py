@@ -26,6 +26,7 @@ from grasp_sim.control.grasp_settings import (
     GraspProgress,
     GraspResult,
     GraspSettings,
+    grasp_target,
 )
 from grasp_sim.control.holding import judge_grasp, perturb
 from grasp_sim.control.runner import ArmRunner, SimUnstable, hold, line, smooth
@@ -124,9 +125,7 @@ class GraspExecutor:
             ValueError: ``target_world`` is not a finite (3,) point.
             RuntimeError: The executor has already run (build one for each grasp).
         """
-        target = np.asarray(target_world, dtype=float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
-            raise ValueError(f"target_world must be a finite (3,) point, got {target_world!r}")
+        target = grasp_target(target_world)
         if self.progress.plan is not None:
             raise RuntimeError("a GraspExecutor makes one grasp; build another")
         first = self.follow(self.plan(target))

@@ -170,6 +170,18 @@ class GraspResult:
     stages: dict[str, tuple[float, float]] = field(default_factory=dict)
 
 
+def grasp_target(target_world: Any) -> np.ndarray:
+    """A grasp point as a (3,) float array [m].
+
+    Raises:
+        ValueError: It is not a finite (3,) point.
+    """
+    target = np.asarray(target_world, dtype=float)
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise ValueError(f"target_world must be a finite (3,) point, got {target_world!r}")
+    return target
+
+
 @dataclass
 class GraspProgress:
     """What an executor has done so far: the plan it follows, IK spent, approaches made.

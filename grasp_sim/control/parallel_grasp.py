@@ -24,6 +24,7 @@ from grasp_sim.control.grasp_settings import (
     GraspProgress,
     GraspResult,
     GraspSettings,
+    grasp_target,
 )
 from grasp_sim.control.holding import judge_grasp, perturb
 from grasp_sim.control.runner import ArmRunner, SimUnstable, hold, line, smooth
@@ -121,9 +122,7 @@ class ParallelGraspExecutor:
         Raises:
             ValueError: ``target_world`` is not a finite (3,) point.
         """
-        target = np.asarray(target_world, dtype=float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
-            raise ValueError(f"target_world must be a finite (3,) point, got {target_world!r}")
+        target = grasp_target(target_world)
         t = time.perf_counter()
         s = self.settings
         self.progress.plan = p = plan_gripper_grasp(
