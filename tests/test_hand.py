@@ -90,6 +90,26 @@ def test_hand_holds_half_a_kilo_cylinder_against_gravity(robot_scene, grip):
     assert hand.body_contacts(model, data, h.hand_bodies, model.body(OBJECT_BODY).id) > 0
 
 
+def test_contact_counts_match_the_contact_list_per_hand_part(robot_scene):
+    """The counter built once counts, for each finger, the palm and the whole hand, the
+    contacts of the list with the object (the cylinder held: several parts touch it)."""
+    model, data, h, *_ = _close_on_cylinder_in_air(robot_scene, "power")
+    body = model.body(OBJECT_BODY).id
+    parts = {f: [model.body(f"wam/{b}").id for b in hand.FINGER_BODIES[f]] for f in hand.FINGERS}
+    parts |= {"palm": [h.hand_bodies[0]], "hand": list(h.hand_bodies)}
+    counts = {}
+    for name, bodies in parts.items():
+        expected = sum(
+            1
+            for c in data.contact[: data.ncon]
+            if {model.geom_bodyid[c.geom[0]], model.geom_bodyid[c.geom[1]]} & {body}
+            and {model.geom_bodyid[c.geom[0]], model.geom_bodyid[c.geom[1]]} & set(bodies)
+        )
+        counts[name] = hand.BodyContacts(model, np.array(bodies), body)(data)
+        assert counts[name] == expected == hand.body_contacts(model, data, bodies, body), name
+    assert counts["hand"] >= 2 and sum(counts[f] > 0 for f in hand.FINGERS) >= 2
+
+
 def _hand_penetration(model, data, h) -> float:
     """Deepest overlap between two hand geoms [m] (0 if none touch)."""
     bodies = set(h.hand_bodies.tolist())

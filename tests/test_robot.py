@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 from _simple_object import SimpleObject
 
-from grasp_sim.control.runner import min_jerk
+from grasp_sim.control.runner import hold, line, min_jerk, path_at, smooth
 from grasp_sim.world import hand, layout
 from grasp_sim.world.cameras import make_rig
 from grasp_sim.world.robot import (
@@ -79,6 +79,23 @@ def test_servos_track_a_joint_trajectory_within_1_deg_at_rest(robot_scene):
         mujoco.mj_step(model, data)
     mujoco.mj_step(model, data, nstep=int(0.5 / model.opt.timestep))
     assert np.max(np.abs(data.qpos[h.qpos] - goal)) < TRACK_TOL_RAD
+
+
+def test_paths_give_the_same_targets_at_many_phases_as_one_by_one():
+    """A phase's targets evaluated in one array are those of one call a phase, bit for bit
+    (the runner takes a whole phase's at once), and the closed forms hold."""
+    rng = np.random.default_rng(5)
+    qa, qb = rng.uniform(-2, 2, 7), rng.uniform(-2, 2, 7)
+    phases = [(i + 1) / 37 - 0.25 / 37 for i in range(37)] + [0.0, 1.0, 1.2, -0.1]
+    for path in (smooth(qa, qb), line(qa, qb), hold(qa), lambda s: qa * s):
+        one_by_one = np.array([path(s) for s in phases])
+        assert np.array_equal(path_at(path, phases), one_by_one)
+    s = 0.3
+    assert np.array_equal(smooth(qa, qb)(s), qa + (qb - qa) * (10 * s**3 - 15 * s**4 + 6 * s**5))
+    assert np.array_equal(smooth(qa, qb)(1.2), smooth(qa, qb)(1.0))  # clipped to [0, 1]
+    assert np.array_equal(smooth(qa, qb)(-0.1), qa) and np.allclose(smooth(qa, qb)(1.0), qb)
+    assert np.array_equal(line(qa, qb)(s), qa + (qb - qa) * s)
+    assert np.array_equal(hold(qa)(s), qa)
 
 
 def test_home_pose_keeps_the_arm_out_of_the_stereo_view(robot_model):

@@ -89,6 +89,12 @@ class GraspExecutor:
             for f, links in hand.FINGER_BODIES.items()
         }
         self.parts = {**self.fingers, "palm": [self.handles.hand_bodies[0]]}
+        # The contact checks made every control period, their geoms resolved once.
+        self.robot_contacts = hand.BodyContacts(model, self.robot_bodies, self.body)
+        self.hand_contacts = hand.BodyContacts(model, self.handles.hand_bodies, self.body)
+        self.finger_contacts = {
+            f: hand.BodyContacts(model, links, self.body) for f, links in self.fingers.items()
+        }
         self.runner = ArmRunner.for_grasp(
             model, data, self.handles, settings, rng, on_frame, frame_every, prefix=names.prefix
         )
@@ -223,8 +229,7 @@ class GraspExecutor:
         """Notes a touch of the object by any robot body before the approach (never stops
         the run)."""
         if not self.progress.struck:
-            touching = hand.body_contacts(self.model, self.data, self.robot_bodies, self.body)
-            self.progress.struck = touching > 0
+            self.progress.struck = self.robot_contacts(self.data) > 0
         return False
 
     def approach(self, p: GraspPlan, careful: bool = False) -> frozenset[str]:
@@ -402,7 +407,7 @@ class GraspExecutor:
 
     def touches(self, finger: str) -> bool:
         """Whether a link of ``finger`` ("f1", "f2" or "f3") touches the object."""
-        return hand.body_contacts(self.model, self.data, self.fingers[finger], self.body) > 0
+        return self.finger_contacts[finger](self.data) > 0
 
     def touching_fingers(self) -> frozenset[str]:
         """The fingers touching the object."""
@@ -424,7 +429,7 @@ class GraspExecutor:
 
     def touching_hand(self) -> bool:
         """Whether any part of the hand touches the object."""
-        return hand.body_contacts(self.model, self.data, self.handles.hand_bodies, self.body) > 0
+        return self.hand_contacts(self.data) > 0
 
     def raised(self) -> bool:
         """Whether the object's lowest point is ``success_height_m`` above the table."""

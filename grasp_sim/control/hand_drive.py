@@ -81,9 +81,9 @@ class HandDrive:
         self.dist_q = np.array([j.qposadr[0] for j in joints])
         self.spread_q = model.joint(prefix + "f1_spread").qposadr[0]
         self.locks = np.array([model.equality(prefix + hand.LOCKS[f]).id for f in hand.FINGERS])
-        # Every control period reads and writes single entries: held as Python numbers
-        # (and the data arrays' views kept), since a numpy scalar access costs ten times a
-        # float's. The arithmetic is the same in float64, so the values are too.
+        # Every control period reads and writes a few entries: the state is held as Python
+        # numbers (and the data arrays' views kept), since numpy scalar arithmetic costs ten
+        # times a float's. The arithmetic is the same in float64, so the values are too.
         self.qpos, self.qvel, self.ctrl = data.qpos, data.qvel, data.ctrl
         self.servo = [
             (
@@ -95,12 +95,19 @@ class HandDrive:
             )
             for a in self.prox_act
         ]
-        self.fingers = [
-            (int(a), int(b), int(q), int(v), int(dq))
-            for a, b, q, v, dq in zip(
-                self.prox_act, self.dist_act, self.prox_q, self.prox_v, self.dist_q, strict=True
+        # Each finger's proximal actuator, proximal qpos and dof and distal qpos.
+        self.read = [
+            (int(a), int(q), int(v), int(dq))
+            for a, q, v, dq in zip(
+                self.prox_act, self.prox_q, self.prox_v, self.dist_q, strict=True
             )
         ]
+        # The targets one update writes, in its order: spread, then each finger's pair.
+        self.write_act = np.array(
+            [self.spread_act, *np.column_stack([self.prox_act, self.dist_act]).ravel()]
+        )
+        self.spread_step = settings.spread_speed * dt
+        self.finger_step = settings.finger_speed * dt
         self.motor = [float(x) for x in data.qpos[self.prox_q]]  # [rad], in proximal radians
         self.broken = [False, False, False]
         self.held_at = [0.0, 0.0, 0.0]  # proximal angle where each broke away [rad]
@@ -119,49 +126,50 @@ class HandDrive:
 
     def update(self) -> None:
         """Advances the motors one control period and writes the servo targets."""
-        s = self.s
-        step = s.spread_speed * self.dt
+        step = self.spread_step
         # min/max for np.clip on scalars here and below: the same values, a tenth of the time
         self.spread += min(max(self.spread_target - self.spread, -step), step)
-        self.ctrl[self.spread_act] = self.spread
-        for k in range(3):
+        # One read of the joints and the last targets, one write of the new targets: the
+        # state does not change within an update, and Python floats hold float64 exactly.
+        qpos, qvel, ctrl = self.qpos.tolist(), self.qvel.tolist(), self.ctrl.tolist()
+        out = [self.spread]
+        for k, (act, qp, v, qd) in enumerate(self.read):
             if self.target[k] < self.motor[k] - 1e-9:
-                self.reengage(k)
-            elif not self.broken[k] and self.slipped(k):
-                self.break_away(k)
-            self.advance(k)
+                self.reengage(k, qpos[qp])
+            elif not self.broken[k] and self.slipped(k, ctrl[act], qpos[qp], qvel[v]):
+                self.break_away(k, qpos[qp])
+            out += self.advance(k, qpos[qp], qpos[qd])
+        self.ctrl[self.write_act] = out
 
-    def slipped(self, k: int) -> bool:
-        """Whether finger k's proximal servo is at the breakaway torque with the link still."""
-        act, _, qadr, dof, _ = self.fingers[k]
+    def slipped(self, k: int, ctrl: float, q: float, v: float) -> bool:
+        """Whether finger k's proximal servo is at the breakaway torque with the link still,
+        from its last target ``ctrl`` and its proximal's angle ``q`` and speed ``v``."""
         gain, bias_q, bias_v, lo, hi = self.servo[k]
         # The force the position servo exerts now on its target from the last period [N m].
-        f = gain * self.ctrl[act] + bias_q * self.qpos[qadr] + bias_v * self.qvel[dof]
-        force = min(max(float(f), lo), hi)
-        still = abs(self.qvel[dof]) < self.s.blocked_speed
-        return bool(force >= self.s.breakaway_fraction * hi and still)
+        force = min(max(gain * ctrl + bias_q * q + bias_v * v, lo), hi)
+        still = abs(v) < self.s.blocked_speed
+        return force >= self.s.breakaway_fraction * hi and still
 
-    def break_away(self, k: int) -> None:
-        """The clutch of finger k slips: its proximal is held where it stands."""
-        q = float(self.qpos[self.fingers[k][2]])
+    def break_away(self, k: int, q: float) -> None:
+        """The clutch of finger k slips: its proximal is held where it stands (``q``)."""
         self.broken[k], self.held_at[k] = True, q
         self.model.eq_data[self.locks[k], 0] = q
         self.data.eq_active[self.locks[k]] = 1
         self.motor[k] = q
 
-    def reengage(self, k: int) -> None:
-        """An opening command: finger k's clutch engages again from where its proximal is."""
+    def reengage(self, k: int, q: float) -> None:
+        """An opening command: finger k's clutch engages again from where its proximal is
+        (``q``)."""
         if self.broken[k]:
             self.broken[k] = False
             self.data.eq_active[self.locks[k]] = 0
-            self.motor[k] = float(self.qpos[self.fingers[k][2]])
+            self.motor[k] = q
 
-    def advance(self, k: int) -> None:
-        """Moves finger k's motor towards its target (speed, stall) and sets its servos."""
-        s, ctrl = self.s, self.ctrl
-        prox_act, dist_act, prox_q, _, dist_q = self.fingers[k]
-        qp, qd = float(self.qpos[prox_q]), float(self.qpos[dist_q])
-        step = s.finger_speed * self.dt
+    def advance(self, k: int, qp: float, qd: float) -> tuple[float, float]:
+        """Moves finger k's motor towards its target (speed, stall), its proximal at ``qp``
+        and distal at ``qd``; returns its (proximal, distal) servo targets."""
+        s = self.s
+        step = self.finger_step
         want = min(max(self.target[k] - self.motor[k], -step), step)
         if self.broken[k]:
             # Only the distal moves, 4/3 as fast as while engaged (the motor turns it at
@@ -169,14 +177,11 @@ class HandDrive:
             held = self.held_at[k]
             m = min(self.motor[k] + want, held + (qd + s.stall_lag_rad - held / 3) * 3 / 4)
             self.motor[k] = max(m, held)
-            ctrl[prox_act] = held
             distal = held * hand.DIST_RATIO + (self.motor[k] - held) * 4 / 3
-            ctrl[dist_act] = min(distal, hand.DIST_MAX)
-            return
+            return held, min(distal, hand.DIST_MAX)
         m = self.motor[k] + want
         if want > 0:  # a blocked link stalls the motor
             m = min(m, qp + s.stall_lag_rad, (qd + s.stall_lag_rad) / hand.DIST_RATIO)
             m = max(m, self.motor[k])
         self.motor[k] = float(min(max(m, 0.0), hand.PROX_MAX))
-        ctrl[prox_act] = self.motor[k]
-        ctrl[dist_act] = self.motor[k] * hand.DIST_RATIO
+        return self.motor[k], self.motor[k] * hand.DIST_RATIO

@@ -96,6 +96,9 @@ class ParallelGraspExecutor:
         self.parts = {f"finger{i + 1}": [b] for i, b in enumerate(self.at.fingertips)}
         tips = set(self.at.fingertips.tolist())
         self.parts["palm"] = [b for b in self.at.hand_bodies if b not in tips]
+        # The contact checks made every control period, their geoms resolved once.
+        self.robot_contacts = hand.BodyContacts(model, self.at.robot_bodies, self.body)
+        self.hand_contacts = hand.BodyContacts(model, self.at.hand_bodies, self.body)
         drive = GripperDrive(data, robot, self.at)
         self.runner = ArmRunner.for_grasp(
             model, data, self.at, settings, rng, on_frame, frame_every, hand=drive
@@ -169,14 +172,12 @@ class ParallelGraspExecutor:
     def watch_strike(self) -> bool:
         """Notes a touch of the object by the robot before the approach (never stops)."""
         if not self.progress.struck:
-            self.progress.struck = (
-                hand.body_contacts(self.model, self.data, self.at.robot_bodies, self.body) > 0
-            )
+            self.progress.struck = self.robot_contacts(self.data) > 0
         return False
 
     def held(self) -> tuple[bool, bool]:
         """(held: touching the hand and ``success_height_m`` above the table; touching)."""
-        touching = hand.body_contacts(self.model, self.data, self.at.hand_bodies, self.body) > 0
+        touching = self.hand_contacts(self.data) > 0
         high = lowest_z(self.model, self.data, self.body) - layout.TABLE_TOP_Z
         return touching and high >= self.settings.success_height_m, touching
 

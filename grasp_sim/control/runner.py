@@ -22,25 +22,55 @@ from grasp_sim.world.robot import PREFIX, RobotHandles
 Path = Callable[[float], np.ndarray]  # phase s in [0, 1] -> (7,) joint target [rad]
 
 
+def min_jerk_weight(s: float) -> float:
+    """The minimum-jerk blend 10 s^3 - 15 s^4 + 6 s^5 at phase s, clipped to [0, 1]."""
+    s = min(max(float(s), 0.0), 1.0)  # np.clip's result, without its per-call overhead
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
 def min_jerk(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
     """Minimum-jerk interpolation between q0 and q1 at phase s in [0, 1]."""
-    s = min(max(float(s), 0.0), 1.0)  # np.clip's result, without its per-call overhead
-    return q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    return q0 + (q1 - q0) * min_jerk_weight(s)
 
 
-def line(qa: np.ndarray, qb: np.ndarray) -> Path:
+class Blend:
+    """A joint path ``qa + (qb - qa) * weight(s)``: called at one phase, or
+    :meth:`at` many at once (the runner's targets of a whole phase in one array: the same
+    float64 operations element by element, so the same values, without a Python call
+    a control period)."""
+
+    def __init__(self, qa: np.ndarray, qb: np.ndarray, weight: Callable[[float], float]):
+        self.qa, self.delta, self.weight = qa, qb - qa, weight
+
+    def __call__(self, s: float) -> np.ndarray:
+        return self.qa + self.delta * self.weight(s)
+
+    def at(self, phases: list[float]) -> np.ndarray:
+        """(len(phases), n) targets."""
+        w = np.array([self.weight(s) for s in phases])
+        return self.qa + self.delta * w[:, None]
+
+
+def line(qa: np.ndarray, qb: np.ndarray) -> Blend:
     """Straight line in joint space from qa to qb."""
-    return lambda s: qa + (qb - qa) * s
+    return Blend(qa, qb, float)
 
 
-def smooth(qa: np.ndarray, qb: np.ndarray) -> Path:
+def smooth(qa: np.ndarray, qb: np.ndarray) -> Blend:
     """Minimum-jerk path from qa to qb (at rest at both ends)."""
-    return lambda s: min_jerk(qa, qb, s)
+    return Blend(qa, qb, min_jerk_weight)
 
 
-def hold(q: np.ndarray) -> Path:
+def hold(q: np.ndarray) -> Blend:
     """Stay at q."""
-    return lambda s: q
+    return Blend(q, q, lambda s: 0.0)
+
+
+def path_at(arm: Path, phases: list[float]) -> np.ndarray:
+    """Targets of ``arm`` at ``phases`` (N, n): :meth:`Blend.at`, or a call for each."""
+    if isinstance(arm, Blend):
+        return arm.at(phases)
+    return np.array([arm(s) for s in phases], dtype=float)
 
 
 class HandCommand(Protocol):
@@ -100,7 +130,10 @@ class ArmRunner:
         self.on_frame, self.frame_every = on_frame, frame_every
         self.dt = model.opt.timestep * control_every
         self.hand = hand or HandDrive(model, data, prefix=prefix, dt=self.dt, settings=hand_drive)
-        self.warnings0 = data.warning.number.copy()
+        # Views of the live warning counts and velocities (checked every period): read as
+        # a list and through the kept views, the check costs a tenth of np.array_equal's.
+        self.warnings, self.qvel = data.warning.number, data.qvel
+        self.warnings0 = self.warnings.tolist()
         # Velocity feed-forward: a position servo kp (q* - q) - kv qdot lags a moving target
         # by kv/kp * qdot*; commanding q* + kv/kp * qdot* turns it into a PD tracker.
         kp = model.actuator_gainprm[handles.arm_act, 0]
@@ -190,10 +223,14 @@ class ArmRunner:
         n = max(1, int(round(duration / self.dt)))
         d = self.data
         self.hand.command(close, spread)
+        # Every period's target at once: the path at the period's end, led by its speed
+        # over the period (a central difference).
+        phases = [(i + 1) / n for i in range(n)]
+        ahead = path_at(arm, [min(1.0, s + 0.5 / n) for s in phases])
+        behind = path_at(arm, [s - 0.5 / n for s in phases])
+        targets = path_at(arm, phases) + self.lead * ((ahead - behind) * n / duration)
         for i in range(n):
-            s = (i + 1) / n
-            qd = (arm(min(1.0, s + 0.5 / n)) - arm(s - 0.5 / n)) * n / duration
-            q = arm(s) + self.lead * qd
+            q = targets[i]
             if self.noise > 0:
                 q = q + self.rng.normal(0.0, self.noise, q.shape)
             d.ctrl[self.h.arm_act] = q
@@ -209,10 +246,9 @@ class ArmRunner:
         return True
 
     def _check(self) -> None:
-        d = self.data
-        if not np.array_equal(d.warning.number, self.warnings0):
+        if self.warnings.tolist() != self.warnings0:
             raise SimUnstable("MuJoCo warning")
-        speed = np.abs(d.qvel)
+        speed = np.abs(self.qvel)
         if (speed <= self.limit).all():  # False for a NaN too: the checks below tell which
             return
         if not np.all(np.isfinite(speed)):

@@ -135,18 +135,40 @@ def tucked_ctrl() -> np.ndarray:
     return servo_ctrl(1.0, SPREAD_POWER)
 
 
+class BodyContacts:
+    """Counts the active contacts between any of a set of bodies and one body, in one model.
+
+    Built once per grasp and called every control period: the geoms of each side are
+    resolved at construction, and a call walks the few contacts of ``data`` in Python
+    (~1 us for ten contacts; numpy's per-call overhead on arrays this small is ~10 us).
+
+    Args:
+        model: The compiled model.
+        bodies_a: Body ids of the one side (the hand, a finger, the whole robot).
+        body_b: Body id of the other (the object).
+    """
+
+    def __init__(self, model: mujoco.MjModel, bodies_a: np.ndarray, body_b: int):
+        bodyid = np.asarray(model.geom_bodyid)
+        self.a = frozenset(np.flatnonzero(np.isin(bodyid, np.asarray(bodies_a))).tolist())
+        self.b = frozenset(np.flatnonzero(bodyid == int(body_b)).tolist())
+
+    def __call__(self, data: mujoco.MjData) -> int:
+        """Number of active contacts between the two sides in ``data`` now."""
+        n = data.ncon
+        if n == 0:
+            return 0
+        a, b = self.a, self.b
+        return sum(
+            1
+            for g1, g2 in data.contact.geom[:n].tolist()
+            if (g1 in a and g2 in b) or (g2 in a and g1 in b)
+        )
+
+
 def body_contacts(
     model: mujoco.MjModel, data: mujoco.MjData, bodies_a: np.ndarray, body_b: int
 ) -> int:
-    """Number of active contacts between any of ``bodies_a`` and the body ``body_b``."""
-    n = data.ncon
-    if n == 0:
-        return 0
-    # A lookup table of the bodies, not np.isin: this runs every control period, and isin
-    # costs ~50 us on arrays this small, the table ~2 us (the same count).
-    in_a = np.zeros(model.nbody, dtype=bool)
-    in_a[bodies_a] = True
-    bodies = model.geom_bodyid[data.contact.geom[:n]]
-    b1, b2 = bodies[:, 0], bodies[:, 1]
-    hit = (in_a[b1] & (b2 == body_b)) | (in_a[b2] & (b1 == body_b))
-    return int(np.count_nonzero(hit))
+    """Number of active contacts between any of ``bodies_a`` and the body ``body_b`` (once;
+    a check made every control period builds a :class:`BodyContacts` instead)."""
+    return BodyContacts(model, bodies_a, body_b)(data)
