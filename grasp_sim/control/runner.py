@@ -61,9 +61,22 @@ def smooth(qa: np.ndarray, qb: np.ndarray) -> Blend:
     return Blend(qa, qb, min_jerk_weight)
 
 
-def hold(q: np.ndarray) -> Blend:
+class Hold(Blend):
+    """Stay at q: the same target at every phase."""
+
+    def __init__(self, q: np.ndarray):
+        super().__init__(q, q, lambda s: 0.0)
+
+    def __call__(self, s: float) -> np.ndarray:
+        return self.qa
+
+    def at(self, phases: list[float]) -> np.ndarray:
+        return np.broadcast_to(self.qa, (len(phases), len(self.qa)))
+
+
+def hold(q: np.ndarray) -> Hold:
     """Stay at q."""
-    return Blend(q, q, lambda s: 0.0)
+    return Hold(q)
 
 
 def path_at(arm: Path, phases: list[float]) -> np.ndarray:
@@ -71,6 +84,19 @@ def path_at(arm: Path, phases: list[float]) -> np.ndarray:
     if isinstance(arm, Blend):
         return arm.at(phases)
     return np.array([arm(s) for s in phases], dtype=float)
+
+
+def led_targets(arm: Path, n: int, duration: float, lead: np.ndarray) -> np.ndarray:
+    """The servo targets of ``n`` control periods along ``arm`` over ``duration`` [s]: the
+    path at each period's end, led by ``lead`` times its speed over the period (a central
+    difference), (n, joints)."""
+    if isinstance(arm, Hold):  # every period's target is the same one
+        q = arm.qa
+        return np.broadcast_to(q + lead * ((q - q) * n / duration), (n, len(q)))
+    phases = [(i + 1) / n for i in range(n)]
+    ahead = path_at(arm, [min(1.0, s + 0.5 / n) for s in phases])
+    behind = path_at(arm, [s - 0.5 / n for s in phases])
+    return path_at(arm, phases) + lead * ((ahead - behind) * n / duration)
 
 
 class HandCommand(Protocol):
@@ -148,6 +174,7 @@ class ArmRunner:
                 self.linear[adr] = True
         # The speed bound of each dof (one comparison a period; _check says which was hit).
         self.limit = np.where(self.linear, max_linear_speed, max_angular_speed)
+        self.limits = self.limit.tolist()
         self.frames = 0
         self.steps = 0
         self.stage = "other"  # the grasp stage the steps are counted in (set by the executor)
@@ -223,12 +250,7 @@ class ArmRunner:
         n = max(1, int(round(duration / self.dt)))
         d = self.data
         self.hand.command(close, spread)
-        # Every period's target at once: the path at the period's end, led by its speed
-        # over the period (a central difference).
-        phases = [(i + 1) / n for i in range(n)]
-        ahead = path_at(arm, [min(1.0, s + 0.5 / n) for s in phases])
-        behind = path_at(arm, [s - 0.5 / n for s in phases])
-        targets = path_at(arm, phases) + self.lead * ((ahead - behind) * n / duration)
+        targets = led_targets(arm, n, duration, self.lead)  # every period's at once
         for i in range(n):
             q = targets[i]
             if self.noise > 0:
@@ -248,9 +270,12 @@ class ArmRunner:
     def _check(self) -> None:
         if self.warnings.tolist() != self.warnings0:
             raise SimUnstable("MuJoCo warning")
-        speed = np.abs(self.qvel)
-        if (speed <= self.limit).all():  # False for a NaN too: the checks below tell which
+        # A few Python comparisons cost less than numpy's calls on 20-odd numbers, whose
+        # caches the physics step has just flushed. False for a NaN too: the checks below
+        # tell which.
+        if all(abs(v) <= lim for v, lim in zip(self.qvel.tolist(), self.limits, strict=True)):
             return
+        speed = np.abs(self.qvel)
         if not np.all(np.isfinite(speed)):
             raise SimUnstable("NaN")
         if np.any(speed[self.linear] > self.max_linear) or np.any(
