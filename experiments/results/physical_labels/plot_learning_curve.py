@@ -1,5 +1,5 @@
 """Draws learning_curve_1000.png from learning_curve_1000.json (``grasp-sim outcomes`` of
-the models trained on 100, 250, 500 and 899 images of ``physbg-syn-s3-n111``).
+the models trained on 99, 252, 504 and 900 images of ``physbg-syn-s3-n111``).
 
 Run from the repository root: ``python experiments/results/physical_labels/plot_learning_curve.py``.
 """
@@ -15,7 +15,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-SIZES = (100, 250, 500, 899)  # training images of each run (prefix n<size>_)
+# Each run's model-name prefix and its training images (10, 25, 50, 90% of 111 a class).
+RUNS = {"n100": 99, "n250": 252, "n500": 504, "n899": 900}
+SIZES = tuple(RUNS.values())
 SETS = ("saxena", "full", "hyp1", "hyp2", "hyp12")
 CONTROLS = {"objectness": "objectness (human labels, whole object)", "full": "full (human labels)"}
 
@@ -26,7 +28,7 @@ def main() -> None:
     for ax, (split, block) in zip(axes, auc.items(), strict=True):
         rows = block["rows"]
         for s in SETS:
-            ys = [rows[f"n{n}_{s}"]["roc_auc_near"] for n in SIZES]
+            ys = [rows[f"{run}_{s}"]["roc_auc_near"] for run in RUNS]
             ax.plot(SIZES, ys, marker="o", label=f"{s} (physical labels)")
         for (name, label), ls in zip(CONTROLS.items(), ("--", "-."), strict=True):
             ax.axhline(rows[name]["roc_auc_near"], ls=ls, lw=1, color="grey", label=label)
