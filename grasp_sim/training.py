@@ -315,8 +315,9 @@ def train_feature_set(
         "training": {**asdict(settings), "n_train_images": len(train), "n_pixels": len(y)},
         **(metadata or {}),
     }
-    if settings.model_threshold() is not None:
-        meta["pick_threshold"] = settings.model_threshold()
+    pick_threshold = settings.model_threshold()
+    if pick_threshold is not None:
+        meta["pick_threshold"] = pick_threshold
     clf = fit(x, y, fs, rng=rng, metadata=meta)
     t2 = time.perf_counter()
     xe, ye, oe = _features(dataset, held, fs.name, settings.eval_pixels_per_image, rng, settings)

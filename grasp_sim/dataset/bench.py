@@ -64,12 +64,7 @@ def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
 def profile_image(labels: LabelSpec, seed: int = BENCH_SEED) -> dict:
     """Times the stages of labelling one mug image in this process [s] and the grasps'
     physics (simulated seconds and MuJoCo steps a grasp, steps a wall second)."""
-    from grasp_sim.dataset.physical import (
-        GraspLab,
-        candidate_rng,
-        episode_workspace,
-        sample_candidates,
-    )
+    from grasp_sim.dataset.physical import GraspLab, candidate_rng, image_candidates
     from grasp_sim.dataset.render import LeftView, scene_settings
     from grasp_sim.perception.camera_chain import scene_settings_for
     from grasp_sim.world.objects import get_object
@@ -90,8 +85,7 @@ def profile_image(labels: LabelSpec, seed: int = BENCH_SEED) -> dict:
     depth, rig = view.depth_and_rig()
     view.close()
     t.append(time.perf_counter())
-    workspace = episode_workspace(rig) if labels.background_share else None
-    pixels = sample_candidates(whole, labels, rng, workspace)
+    pixels = image_candidates(whole, labels, rng, rig)
     sim_s, grasp_s = [], []
     for k, (u, v) in enumerate(pixels):
         g0 = time.perf_counter()

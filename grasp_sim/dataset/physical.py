@@ -113,12 +113,20 @@ class GraspLab:
 
 def episode_workspace(rig) -> np.ndarray:
     """Where an episode looks for grasp points in the image of ``rig`` (H, W) bool: its ROI
-    under the default episode settings (``episode.picking.workspace_roi``)."""
-    from grasp_sim.episode.picking import workspace_roi
+    under the default episode settings (``episode.picking.settings_roi``)."""
+    from grasp_sim.episode.picking import settings_roi
     from grasp_sim.episode.settings import EpisodeSettings
 
-    s = EpisodeSettings()
-    return workspace_roi(rig, s.scene.workspace_half_extent, s.roi_margin_m, s.roi_height_m)
+    return settings_roi(rig, EpisodeSettings())
+
+
+def image_candidates(
+    object_mask: np.ndarray, labels: LabelSpec, rng: np.random.Generator, rig
+) -> np.ndarray:
+    """:func:`sample_candidates` of an image seen through ``rig``, the episode's workspace
+    computed only when background candidates need it."""
+    workspace = episode_workspace(rig) if labels.background_share else None
+    return sample_candidates(object_mask, labels, rng, workspace)
 
 
 def near_object(object_mask: np.ndarray) -> np.ndarray:

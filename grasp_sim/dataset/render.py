@@ -112,11 +112,10 @@ def physical_labels(
 ) -> dict:
     """Candidates drawn from ``rng`` and their grasps' outcomes in the lab's scene (``rgb``,
     the image, is not looked at)."""
-    from grasp_sim.dataset.physical import episode_workspace, label_candidates, sample_candidates
+    from grasp_sim.dataset.physical import image_candidates, label_candidates
 
     depth, rig = view.depth_and_rig()
-    workspace = episode_workspace(rig) if lab.labels.background_share else None
-    pixels = sample_candidates(whole, lab.labels, rng, workspace)
+    pixels = image_candidates(whole, lab.labels, rng, rig)
     grasp_seed = int(rng.integers(2**63))
     return label_candidates(lab, rig, depth, pixels, grasp_seed)
 

@@ -57,11 +57,20 @@ def good_in_workspace(prob: np.ndarray, threshold: float, rig: StereoRig, settin
         settings: The :class:`~grasp_sim.episode.settings.EpisodeSettings`.
     """
     good = prob >= threshold
-    if settings.roi_margin_m is not None:
-        good &= workspace_roi(
-            rig, settings.scene.workspace_half_extent, settings.roi_margin_m, settings.roi_height_m
-        )
+    roi = settings_roi(rig, settings)
+    if roi is not None:
+        good &= roi
     return good
+
+
+def settings_roi(rig: StereoRig, settings) -> np.ndarray | None:
+    """The workspace ROI (:func:`workspace_roi`) of episode ``settings`` in the image of
+    ``rig`` (H, W) bool; None when ``settings.roi_margin_m`` is None (no ROI)."""
+    if settings.roi_margin_m is None:
+        return None
+    return workspace_roi(
+        rig, settings.scene.workspace_half_extent, settings.roi_margin_m, settings.roi_height_m
+    )
 
 
 def workspace_roi(
