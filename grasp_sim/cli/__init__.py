@@ -53,9 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="grasp_sim: vision-based grasping of novel objects, simulated headless "
         "(MuJoCo Barrett WAM + BarrettHand, Bumblebee-2-like stereo head).",
     )
-    from grasp_sim import __version__
+    import grasp_sim
 
-    parser.add_argument("--version", action="version", version=f"grasp-sim {__version__}")
+    parser.add_argument("--version", action="version", version=f"grasp-sim {grasp_sim.__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     commands.required = True
     bench_parser = commands.add_parser("bench", help="benchmarks (speed targets)")
