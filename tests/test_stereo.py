@@ -224,3 +224,39 @@ def test_snap_takes_the_nearer_surface_beside_a_silhouette(pair: Pair) -> None:
     box_depth = pair.depth[v, u - 3]
     assert abs(plain.point_camera[2] - pair.depth[v, u]) <= SNAP_DEPTH_TOL_M  # the table
     assert abs(snapped.point_camera[2] - box_depth) <= SNAP_DEPTH_TOL_M  # the box
+
+
+def test_dense_points_lie_on_the_rendered_surface(pair: Pair) -> None:
+    """``triangulate_image``: one dense matching gives every box pixel its rendered-depth
+    point (median within 5 mm, most pixels matched), and a box pixel's dense point agrees
+    with ``triangulate_pixel``'s pooled one."""
+    points = stereo.triangulate_image(pair.left, pair.right, pair.rig)
+    assert points.shape == (HEIGHT, WIDTH, 3)
+    vs, us = np.nonzero(pair.box)
+    found = np.isfinite(points[vs, us, 2])
+    assert found.mean() >= MIN_VALID_FRACTION
+    seen = zip(us[found], vs[found], strict=True)
+    truth = np.array([_true_world_point(pair, u, v) for u, v in seen])
+    errors = np.linalg.norm(points[vs[found], us[found]] - truth, axis=1)
+    assert np.median(errors) <= MEDIAN_ERR_M and np.mean(errors > GROSS_ERR_M) <= 0.1
+    u, v = _box_pixels(pair, pair.box, 1)[0]
+    pooled = stereo.triangulate_pixel(pair.left, pair.right, pair.rig, (u, v))
+    assert np.linalg.norm(points[v, u] - pooled) < 0.01
+
+
+def test_rectified_grid_is_the_exact_map_within_a_twentieth_pixel() -> None:
+    """The interpolated pixel map equals ``rectified_pixels`` solved at every pixel (a
+    distorted, verged calibrated rig), within 0.05 px."""
+    from grasp_sim.perception.camera_chain import pipeline_rig
+    from grasp_sim.world.camera_head import lens_rig
+    from grasp_sim.world.camera_model import get_camera_model
+
+    model = get_camera_model("bumblebee2")
+    rig = pipeline_rig(model, lens_rig(model, cameras.make_rig(WIDTH, HEIGHT)), seed=0)
+    grid = stereo.rectified_grid(rig, WIDTH, HEIGHT)
+    v, u = np.mgrid[0:HEIGHT:7, 0:WIDTH:7]
+    exact = rectification.rectified_pixels(rig, np.column_stack([u.ravel(), v.ravel()]))
+    assert np.abs(grid[v.ravel(), u.ravel()] - exact).max() < 0.05
+    assert rectification.rectified_pixel(rig, (100.0, 50.0)) == pytest.approx(
+        tuple(rectification.rectified_pixels(rig, np.array([[100.0, 50.0]]))[0]), abs=0
+    )

@@ -131,12 +131,18 @@ def _rectify_lens_cached(
 
 def rectified_pixel(rig: CalibratedRig, uv: tuple[float, float]) -> tuple[float, float]:
     """Where the original-left pixel ``uv`` = (u, v) lies in the rectified left image."""
+    out = rectified_pixels(rig, np.array([uv], dtype=np.float64))
+    return float(out[0, 0]), float(out[0, 1])
+
+
+def rectified_pixels(rig: CalibratedRig, uv: np.ndarray) -> np.ndarray:
+    """Where original-left pixels (N, 2) lie in the rectified left image, (N, 2) [px]."""
     rect = rectify(rig)
-    pts = np.array([[uv]], dtype=np.float64)
+    pts = np.asarray(uv, dtype=np.float64).reshape(-1, 1, 2)
     if rect.dist_left is not None:
         # Iterated to convergence: the default five steps leave ~0.1 px at the corners.
         criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
         out = cv2.undistortPoints(pts, rect.K, rect.dist_left, None, rect.R1, rect.P1, criteria)
-        return float(out[0, 0, 0]), float(out[0, 0, 1])
-    out = cv2.undistortPoints(pts, rect.K, None, R=rect.R1, P=rect.P1)
-    return float(out[0, 0, 0]), float(out[0, 0, 1])
+    else:
+        out = cv2.undistortPoints(pts, rect.K, None, R=rect.R1, P=rect.P1)
+    return out.reshape(-1, 2)
