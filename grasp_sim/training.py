@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
+from dataclasses import replace as dataclasses_replace
 from typing import Any
 
 import numpy as np
@@ -301,23 +302,7 @@ def train_feature_set(
         dataset, train, fs.name, settings.pixels_per_image, rng, settings, settings.scales
     )
     t1 = time.perf_counter()
-    meta = {
-        "dataset": {
-            "seed": dataset.header["seed"],
-            "split": dataset.header["split"],
-            "size": len(dataset),
-            "fingerprint": dataset.fingerprint,
-            "counts": dataset.header["counts"],
-            "image_size": dataset.header["image_size"],
-            "perception": dataset.perception,
-            "labels": dataset.labels_spec,
-        },
-        "training": {**asdict(settings), "n_train_images": len(train), "n_pixels": len(y)},
-        **(metadata or {}),
-    }
-    pick_threshold = settings.model_threshold()
-    if pick_threshold is not None:
-        meta["pick_threshold"] = pick_threshold
+    meta = _provenance(dataset, settings, len(train), len(y), metadata)
     clf = fit(x, y, fs, rng=rng, metadata=meta)
     t2 = time.perf_counter()
     xe, ye, oe = _features(dataset, held, fs.name, settings.eval_pixels_per_image, rng, settings)
@@ -344,6 +329,103 @@ def train_feature_set(
     clf = GraspClassifier(
         clf.feature_set, clf.theta, clf.bias, clf.energy, clf.fingerprint, clf.metrics, meta
     )
+    return clf, metrics
+
+
+def _provenance(
+    dataset: Dataset, settings: TrainSettings, n_images: int, n_pixels: int, extra: dict | None
+) -> dict[str, Any]:
+    """A trained model's metadata: the dataset, the training settings and sizes, ``extra``
+    and the pick threshold (:meth:`TrainSettings.model_threshold`) where it has one."""
+    meta = {
+        "dataset": {
+            "seed": dataset.header["seed"],
+            "split": dataset.header["split"],
+            "size": len(dataset),
+            "fingerprint": dataset.fingerprint,
+            "counts": dataset.header["counts"],
+            "image_size": dataset.header["image_size"],
+            "perception": dataset.perception,
+            "labels": dataset.labels_spec,
+        },
+        "training": {**asdict(settings), "n_train_images": n_images, "n_pixels": n_pixels},
+        **(extra or {}),
+    }
+    pick_threshold = settings.model_threshold()
+    if pick_threshold is not None:
+        meta["pick_threshold"] = pick_threshold
+    return meta
+
+
+def train_geometry(
+    dataset: Dataset,
+    *,
+    rng: np.random.Generator,
+    settings: TrainSettings = TrainSettings(labels=LABEL_PHYSICAL),
+    metadata: dict[str, Any] | None = None,
+) -> tuple[Any, TrainMetrics]:
+    """Fits the stereo-geometry classifier (:mod:`grasp_sim.vision.geometry`) to the grasp
+    outcomes of a physically labelled dataset and scores it on the held-out images.
+
+    The facts of a candidate come from its true 3-D point, the object's middle from the
+    image's candidates on the object (``dataset.geometry.candidate_geometry``, ``"seen"``);
+    an episode measures them by stereo. The image split is :func:`split_images` of ``rng``,
+    the one :func:`train_feature_set` draws first from the same seed.
+
+    Raises:
+        DatasetError: The dataset has no physical labels, or ``settings.labels`` is not
+            ``physical`` (the model is fitted to outcomes only).
+        ConfigError: No image is left to score on.
+    """
+    from sklearn.metrics import roc_auc_score
+
+    from grasp_sim.dataset.geometry import candidate_geometry
+    from grasp_sim.exceptions import DatasetError
+    from grasp_sim.vision.geometry import MODEL_KIND, GeometryClassifier
+    from grasp_sim.world.layout import TABLE_TOP_Z
+
+    if settings.labels != LABEL_PHYSICAL:
+        raise DatasetError(f"the {MODEL_KIND} model is fitted to physical labels only")
+    check_labels(dataset, settings.labels)
+    train, held = split_images(dataset, settings.fraction, rng)
+    if len(held) == 0:
+        raise ConfigError("no image is left to score the model on (a class needs two images)")
+    t0 = time.perf_counter()
+    x, y = candidate_geometry(dataset, train, middle="seen")
+    if len(set(y.tolist())) < 2:
+        raise ConfigError(
+            f"the {len(y)} training candidates all have one outcome; a model of where grasps"
+            " hold needs some that held and some that failed (more images or candidates)"
+        )
+    meta = _provenance(dataset, settings, len(train), len(y), metadata)
+    t1 = time.perf_counter()
+    clf = GeometryClassifier.fit(x, y, table_z=TABLE_TOP_Z, metadata=meta)
+    t2 = time.perf_counter()
+    scores = {}
+    for key, near in (("roc_auc", False), ("roc_auc_near", True)):
+        xe, ye = candidate_geometry(dataset, held, near_only=near, middle="seen")
+        ok = len(set(ye.tolist())) == 2
+        scores[key] = float(roc_auc_score(ye, clf.probability(xe))) if ok else float("nan")
+    xe, ye = candidate_geometry(dataset, held, middle="seen")
+    accuracy = float(np.mean((clf.probability(xe) >= 0.5) == ye)) if len(ye) else float("nan")
+    t3 = time.perf_counter()
+    metrics = TrainMetrics(
+        feature_set=MODEL_KIND,
+        dim=len(clf.powers),
+        n_train_images=len(train),
+        n_heldout_images=len(held),
+        n_train_pixels=len(y),
+        n_eval_pixels=len(ye),
+        accuracy=accuracy,
+        roc_auc=scores["roc_auc"],
+        roc_auc_object=float("nan"),  # not scored; the near-object AUC is in the metadata
+        features_s=round(t1 - t0, 3),
+        fit_s=round(t2 - t1, 3),
+        eval_s=round(t3 - t2, 3),
+    )
+    heldout = {k: round(v, 4) if np.isfinite(v) else None for k, v in scores.items()}
+    meta = {**clf.metadata, "heldout": {**heldout, "n_images": len(held)}}
+    clf = dataclasses_replace(clf, fingerprint=dataset.fingerprint, metadata=meta)
     return clf, metrics
 
 

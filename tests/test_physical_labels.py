@@ -262,7 +262,7 @@ def test_cli_dataset_bad_ray_arguments_exit_2(tmp_path: Path, capsys, args, need
 
 
 class _Candidates:
-    """Physical labels of made-up candidates: a dataset's two reads the geometry uses."""
+    """Physical labels of made-up candidates: a dataset's three reads the geometry uses."""
 
     def __init__(self, points: np.ndarray, success: np.ndarray, base=(0.1, -0.2, 0.75)):
         self.entries = [{"object_pose": {"pos": list(base)}}]
@@ -274,6 +274,9 @@ class _Candidates:
 
     def physical_labels(self, i: int) -> dict:
         return self.labels
+
+    def object_mask(self, i: int) -> np.ndarray:
+        return np.ones((1, 1), bool)  # every candidate (at pixel 0, 0) on the object
 
 
 def test_candidate_geometry_is_the_point_relative_to_the_object(two: gd.Dataset) -> None:

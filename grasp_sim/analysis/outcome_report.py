@@ -52,9 +52,12 @@ def outcome_report(
     """
     from grasp_sim.dataset import load_dataset
     from grasp_sim.training import check_labels, split_images
-    from grasp_sim.vision import load_model
+    from grasp_sim.vision.geometry import GeometryClassifier, load_classifier
 
-    clfs = {name: load_model(path) for name, path in models.items()}
+    clfs = {name: load_classifier(path) for name, path in models.items()}
+    # The paper's measure is of filter-bank maps of one image; a stereo-geometry model is
+    # scored by its AUC, its picks and on the robot.
+    maps = {n: c for n, c in clfs.items() if not isinstance(c, GeometryClassifier)}
     data: dict = {"models": dict(models), "auc": {}}
     lines = ["# Grasp-point maps against simulated grasp outcomes", ""]
     sets, fitted = [], {}
@@ -96,7 +99,7 @@ def outcome_report(
                 f" gradient-boosted trees {_fmt(fit['boosted'])}; {_fmt(fit_near['boosted'])}.",
                 "",
             ]
-        measures = _paper_measure(clfs, ds, idx)
+        measures = _paper_measure(maps, ds, idx)
         if measures:
             data.setdefault("paper_measure", {})[title] = measures
             table = paper.TABLE_II if title == "novel" else paper.TABLE_I
@@ -149,14 +152,19 @@ def _picks_table(title: str, rows: Mapping[str, dict]) -> list[str]:
     out = [
         f"### {title}: the episode's pick of each map, grasped at its true depth",
         "",
-        "| model | images | held | share | no pick | pick on object |",
-        "|---|---:|---:|---:|---:|---:|",
+        "Each image rendered again from its seed; a stereo-geometry model's map made from the"
+        " scene's stereo pair, as in an episode. The map's ROC-AUC at the stored candidates"
+        " (all; near the object) is that re-made map's.",
+        "",
+        "| model | images | held | share | no pick | pick on object | map ROC-AUC | near |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    out += [
-        f"| {k} | {r['images']} | {r['held']} | {_fmt(r['share'], 2)} | {r['no_pick']} |"
-        f" {r['on_object']} |"
-        for k, r in rows.items()
-    ]
+    for k, r in rows.items():
+        auc = r.get("map_auc", {})
+        out.append(
+            f"| {k} | {r['images']} | {r['held']} | {_fmt(r['share'], 2)} | {r['no_pick']} |"
+            f" {r['on_object']} | {_fmt(auc.get('roc_auc'))} | {_fmt(auc.get('roc_auc_near'))} |"
+        )
     return [*out, ""]
 
 

@@ -16,6 +16,8 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 
 from grasp_sim.dataset import Dataset
+from grasp_sim.dataset.geometry import candidate_geometry, image_geometry
+from grasp_sim.vision.geometry import GeometryClassifier
 
 
 def candidate_logits(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.ndarray, ...]:
@@ -38,8 +40,23 @@ def candidate_logits(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.
     return tuple(np.concatenate(a) for a in (logits, ys, on_obj, near))
 
 
+def geometry_scores(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.ndarray, ...]:
+    """:func:`candidate_logits` of a stereo-geometry classifier: its P(holds) of each
+    candidate's facts seen from its true point (:func:`image_geometry`, ``"seen"``), 0 for a
+    candidate without a depth (no point, no grasp)."""
+    out = []
+    for i in indices:
+        X, y, on, near = image_geometry(dataset, int(i), "seen")
+        p = np.zeros(len(y))
+        ok = np.isfinite(X).all(axis=1)
+        p[ok] = clf.probability(X[ok])
+        out.append((p, y, on, near))
+    return tuple(np.concatenate(a) for a in zip(*out, strict=True))
+
+
 def outcome_auc(clf, dataset: Dataset, indices: Iterable[int]) -> dict[str, float]:
-    """ROC-AUC of the classifier against the grasp outcomes of the candidates.
+    """ROC-AUC of the classifier (a feature set's, or a stereo-geometry one) against the
+    grasp outcomes of the candidates.
 
     Returns:
         ``roc_auc`` (all candidates), ``roc_auc_near`` (those on the object or within the
@@ -49,7 +66,8 @@ def outcome_auc(clf, dataset: Dataset, indices: Iterable[int]) -> dict[str, floa
     """
     from sklearn.metrics import roc_auc_score
 
-    logit, y, on, near = candidate_logits(clf, dataset, indices)
+    scores = geometry_scores if isinstance(clf, GeometryClassifier) else candidate_logits
+    logit, y, on, near = scores(clf, dataset, indices)
 
     def auc(mask: np.ndarray) -> float:
         return float(roc_auc_score(y[mask], logit[mask])) if len(set(y[mask])) == 2 else np.nan
@@ -61,36 +79,6 @@ def outcome_auc(clf, dataset: Dataset, indices: Iterable[int]) -> dict[str, floa
         "n": int(len(y)),
         "holds": float(np.mean(y)) if len(y) else np.nan,
     }
-
-
-GEOMETRY_FEATURES = ("height", "towards_hand", "across_approach", "off_axis")
-
-
-def candidate_geometry(
-    dataset: Dataset, indices: Iterable[int], near_only: bool = False
-) -> tuple[np.ndarray, np.ndarray]:
-    """3-D facts of each candidate that no image feature is given, from its true point and
-    the object's pose: (X (N, 4) [m] in the order of :data:`GEOMETRY_FEATURES`, outcomes
-    (N,) int). ``height`` is above the object's base, ``towards_hand`` how far it lies -y
-    from the object's origin (along the approach, towards the hand that comes from -y),
-    ``across_approach`` its offset +x, and ``off_axis`` its horizontal distance from the
-    object's vertical axis. Candidates without a finite depth are left out, and with
-    ``near_only`` those beyond the off-object band (background candidates)."""
-    from grasp_sim.dataset.physical import near_object
-
-    rows, ys = [], []
-    for i in indices:
-        labels, base = dataset.physical_labels(int(i)), dataset.entries[int(i)]["object_pose"]
-        near = near_object(dataset.object_mask(int(i))) if near_only else None
-        bx, by, bz = base["pos"]
-        for (u, v), point, y in zip(
-            labels["pixels"], labels["points"], labels["success"], strict=True
-        ):
-            if point is not None and (near is None or near[v, u]):
-                x, yy, z = point
-                rows.append((z - bz, by - yy, x - bx, float(np.hypot(x - bx, yy - by))))
-                ys.append(y)
-    return np.array(rows, float).reshape(-1, len(GEOMETRY_FEATURES)), np.array(ys, int)
 
 
 def geometry_auc(

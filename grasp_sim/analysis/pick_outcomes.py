@@ -6,8 +6,11 @@ PNG, checked), each model's probability map of it is thresholded and the episode
 applied (:mod:`grasp_sim.episode.picking`), and the grasp from that pixel is made from the
 settled state (:class:`grasp_sim.dataset.physical.GraspLab`), as for a physical label. The
 ``oracle`` and ``silhouette`` rules (the upper-rightmost pixel of the grasp region or of the
-object, true depth, no snap) are grasped beside them. Stereo is left out: this measures the
-map, the robot validation the whole episode.
+object, true depth, no snap) are grasped beside them. Stereo is left out of the grasp: this
+measures the map, the robot validation the whole episode; a stereo-geometry model's map is
+made, as in an episode, from the scene's stereo pair. Each map's ROC-AUC at the image's stored
+candidates is reported beside (``map_auc``: for a filter-bank map the AUC of the stored
+image's map, for a stereo-geometry one the AUC of what the robot sees).
 """
 
 from __future__ import annotations
@@ -36,19 +39,27 @@ class PickLabeller:
 
     models: Mapping[str, str]
     settings: EpisodeSettings = field(default_factory=EpisodeSettings)
+    candidates: np.ndarray | None = None
+    seed: int = 0
 
     def __call__(self, lab, view, rgb: np.ndarray, whole: np.ndarray, rng) -> dict:
         from grasp_sim.dataset.physical import candidate_rng
         from grasp_sim.episode.picking import true_surface_point
-        from grasp_sim.vision import load_model
+        from grasp_sim.vision.geometry import GeometryClassifier, load_classifier
 
         depth, rig = view.depth_and_rig()
         grasp_mask, _ = view.masks()
         out: dict = {"rgb": rgb}
         for k, (name, path) in enumerate(self.models.items()):
-            clf = load_model(path)
-            pixel = self.pick(clf.probability_map(rgb), rig, clf.pick_threshold)
+            clf = load_classifier(path)
+            if isinstance(clf, GeometryClassifier):
+                prob = self.stereo_map(clf, lab.scene, view.model)
+            else:
+                prob = clf.probability_map(rgb)
+            pixel = self.pick(prob, rig, clf.pick_threshold)
             out[name] = self.outcome(lab, rig, depth, pixel, whole, candidate_rng(0, k), None)
+            if self.candidates is not None:  # the map at the stored candidates, for its AUC
+                out[name]["at_candidates"] = prob[self.candidates[:, 1], self.candidates[:, 0]]
         for k, (name, mask) in enumerate(zip(RULES, (grasp_mask, whole), strict=True)):
             from grasp_sim.episode.picking import choose_grasp_pixel
 
@@ -57,6 +68,16 @@ class PickLabeller:
             rng_k = candidate_rng(1, k)
             out[name] = self.outcome(lab, rig, depth, pixel, whole, rng_k, point)
         return out
+
+    def stereo_map(self, clf, scene, camera) -> np.ndarray:
+        """A stereo-geometry model's map as an episode makes it: the scene's pair through the
+        image's camera model (noise and hand-eye error drawn from the image's seed), matched
+        densely through the calibrated rig."""
+        from grasp_sim.perception.camera_chain import observe
+        from grasp_sim.perception.stereo import triangulate_image
+
+        seen = observe(scene, camera, self.seed)
+        return clf.probability_map(triangulate_image(seen.left, seen.right, seen.pipeline))
 
     def pick(self, prob: np.ndarray, rig, threshold: float | None = None) -> tuple[int, int] | None:
         """The episode's pixel from a probability map (threshold, ROI, speckle, the rule);
@@ -102,8 +123,9 @@ def _one(args: tuple) -> tuple[int, dict]:
     """Worker: one image's picks and outcomes."""
     from grasp_sim.dataset import render_sample
 
-    models, spec, index, cls, seed, stored = args
-    sample = render_sample(cls, np.random.default_rng(seed), spec, labeller=PickLabeller(models))
+    models, spec, index, cls, seed, stored, candidates = args
+    labeller = PickLabeller(models, candidates=candidates, seed=seed)
+    sample = render_sample(cls, np.random.default_rng(seed), spec, labeller=labeller)
     result = dict(sample.labels)
     if not np.array_equal(result.pop("rgb"), stored):
         raise DatasetError(f"image {index} renders differently now: the world or renderer changed")
@@ -123,7 +145,7 @@ def pick_outcomes(
     spec = dataset_spec(dataset)
     args = [
         (dict(models), spec, int(i), dataset.entries[i]["class"], int(dataset.entries[i]["seed"]),
-         dataset.image(int(i)))
+         dataset.image(int(i)), np.array(dataset.physical_labels(int(i))["pixels"], int))
         for i in indices
     ]  # fmt: skip
     if workers > 1:
@@ -143,4 +165,32 @@ def pick_outcomes(
             "no_pick": len(rows) - len(picked),
             "on_object": sum(r["on_object"] for r in picked),
         }
+        if name in models:
+            scores = [results[i][name]["at_candidates"] for i in sorted(results)]
+            out[name]["map_auc"] = _map_auc(dataset, sorted(results), scores)
     return out
+
+
+def _map_auc(dataset: Dataset, indices: Sequence[int], scores: Sequence[np.ndarray]) -> dict:
+    """ROC-AUC of a map re-made on each image (for a stereo-geometry model, from the stereo
+    pair: what the robot sees) at the stored candidates against their outcomes: all, near the
+    object, on it."""
+    from sklearn.metrics import roc_auc_score
+
+    from grasp_sim.dataset.physical import near_object
+
+    p, y, on, near = [], [], [], []
+    for i, s in zip(indices, scores, strict=True):
+        labels, mask = dataset.physical_labels(int(i)), dataset.object_mask(int(i))
+        uv = np.array(labels["pixels"], int)
+        p.append(np.asarray(s, float))
+        y.append(np.array(labels["success"], int))
+        on.append(mask[uv[:, 1], uv[:, 0]])
+        near.append(near_object(mask)[uv[:, 1], uv[:, 0]])
+    p, y, on, near = (np.concatenate(a) for a in (p, y, on, near))
+
+    def auc(keep: np.ndarray) -> float:
+        return float(roc_auc_score(y[keep], p[keep])) if len(set(y[keep])) == 2 else float("nan")
+
+    everything = np.ones(len(y), bool)
+    return {"roc_auc": auc(everything), "roc_auc_near": auc(near), "roc_auc_object": auc(on)}

@@ -11,6 +11,7 @@ from grasp_sim.jsonio import dumps_strict
 from grasp_sim.paths import MODELS_DIR
 
 FEATURE_SET_NAMES = ("saxena", "full", "hyp1", "hyp2", "hyp12")
+GEOMETRY = "geometry"  # --features name of the stereo-geometry model (vision.geometry)
 
 
 def register(commands, bench) -> None:
@@ -48,7 +49,12 @@ def register(commands, bench) -> None:
 
     p = commands.add_parser("train", help="fit the grasp-point classifiers on a dataset")
     p.add_argument("--data", required=True, help="dataset folder (grasp-sim dataset)")
-    p.add_argument("--features", default="all", help="a feature set name or 'all'")
+    p.add_argument(
+        "--features",
+        default="all",
+        help="a feature set name, 'all' (the five) or geometry (where the pixel lies on the"
+        " object in 3-D, seen by stereo: --labels physical only)",
+    )
     p.add_argument("--fraction", type=float, default=0.2, help="images trained on (paper: 0.2)")
     p.add_argument("--out", default=str(MODELS_DIR), help="folder for <features>.npz")
     p.add_argument(
@@ -189,13 +195,17 @@ def _parse_size(text: str) -> tuple[int, int]:
 
 
 def _feature_names(text: str) -> list[str]:
+    """The feature sets of ``--features`` (``all``: the five), and ``geometry`` (the
+    stereo-geometry model, fitted to physical labels)."""
     if text == "all":
         return list(FEATURE_SET_NAMES)
-    from grasp_sim.vision import get_feature_set
+    from grasp_sim.exceptions import UnknownNameError
+    from grasp_sim.vision import FEATURE_SETS
 
     names = [t.strip() for t in text.split(",") if t.strip()]
     for name in names:
-        get_feature_set(name)  # UnknownNameError lists the valid names
+        if name not in FEATURE_SETS and name != GEOMETRY:
+            raise UnknownNameError("feature set", name, [*FEATURE_SETS, GEOMETRY])
     return names
 
 
@@ -277,13 +287,14 @@ def _run_dataset(args: argparse.Namespace) -> int:
 
 def _run_train(args: argparse.Namespace) -> int:
     from dataclasses import replace
+    from functools import partial
     from pathlib import Path
 
     import numpy as np
 
     from grasp_sim.dataset import load_dataset
     from grasp_sim.exceptions import DatasetError, GraspSimError, OutputDirError
-    from grasp_sim.training import TrainSettings, train_feature_set
+    from grasp_sim.training import TrainSettings, train_feature_set, train_geometry
 
     if not 0 < args.fraction < 1:
         raise GraspSimError(f"--fraction must be in (0, 1), got {args.fraction}")
@@ -316,8 +327,9 @@ def _run_train(args: argparse.Namespace) -> int:
     results = []
     for name in names:
         # A fresh generator per set: every set trains on the same images and pixels.
-        clf, metrics = train_feature_set(
-            ds, name, settings=settings, rng=np.random.default_rng(args.seed), metadata=provenance
+        trainer = train_geometry if name == GEOMETRY else partial(train_feature_set, fs_name=name)
+        clf, metrics = trainer(
+            ds, settings=settings, rng=np.random.default_rng(args.seed), metadata=provenance
         )
         path = out / f"{args.name or name}.npz"
         clf.save(path)

@@ -69,6 +69,12 @@ def register(commands, bench) -> None:
     b = bench.add_parser("episode", help="wall time of one episode per stage")
     b.add_argument("--object", default="box")
     b.add_argument("--features", default="hyp12")
+    b.add_argument(
+        "--models",
+        type=Path,
+        metavar="DIR",
+        help="time the arm of the model file DIR/<features>.npz (geometry: models/physical)",
+    )
     b.add_argument("--repeats", type=int, default=5, help="episodes (seeds 0..N-1)")
     b.add_argument(
         "--perception", default="bumblebee2", help="camera model preset: bumblebee2 or ideal"
@@ -224,13 +230,25 @@ def _run_bench(args: argparse.Namespace) -> int:
     import cv2
     from tqdm import tqdm
 
-    from grasp_sim.episode import TIMING_KEYS, EpisodeSettings, check_source, run_episode
+    from grasp_sim.episode import (
+        TIMING_KEYS,
+        EpisodeSettings,
+        check_source,
+        models_in_dir,
+        resolve_arm,
+        run_episode,
+    )
     from grasp_sim.jsonio import dumps_strict
     from grasp_sim.world.camera_model import get_camera_model
 
     cv2.setNumThreads(1)
-    check_source(args.features)
     get_camera_model(args.perception)  # a bad preset fails before the episodes
+    source = args.features
+    if args.models is None:
+        check_source(args.features)
+    else:
+        model = models_in_dir([args.features], args.models).get(args.features)
+        source = resolve_arm(args.features, model, perception=args.perception).source()
     robots = args.robot or ["wam"]
     all_settings = [
         EpisodeSettings(perception=args.perception, motion=_motion(args), robot=r) for r in robots
@@ -239,9 +257,9 @@ def _run_bench(args: argparse.Namespace) -> int:
     for settings in all_settings:
         records = []
         # The first episode pays one-off costs (model load, GL context, calibration): warm up.
-        run_episode(args.object, args.features, 10_000, settings)
+        run_episode(args.object, source, 10_000, settings)
         for seed in tqdm(range(args.repeats), desc=settings.robot, file=sys.stderr):
-            records.append(run_episode(args.object, args.features, seed, settings).to_dict())
+            records.append(run_episode(args.object, source, seed, settings).to_dict())
         medians = {k: statistics.median(r["timings"][k] for r in records) for k in TIMING_KEYS}
         successes = sum(r["success"] for r in records)
         blocks.append({"robot": settings.robot, "median_s": medians, "successes": successes})

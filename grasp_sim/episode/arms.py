@@ -9,7 +9,9 @@ file or code it ran (``model_sha256``). An arm name is one of:
     a baseline (``oracle``, ``random``, ``silhouette``): the truth-seeing pick rules;
     a control (``objectness``): a ``full`` classifier trained on whole-object labels, shipped
         as ``models/objectness.npz``;
-    any other name given a model file: that file's classifier, of whatever feature set;
+    any other name given a model file: that file's classifier, of whatever feature set, or a
+        stereo-geometry model (``grasp-sim train --features geometry``; its records'
+        ``features`` say ``stereo_geometry``);
     a predictor ``module:callable`` or ``path/file.py:callable`` (see :mod:`predictors`).
 
 The record's ``features`` stays the feature-set or baseline name (a predictor's: its arm
@@ -31,16 +33,22 @@ from grasp_sim.episode.predictors import (
     load_predictor,
     probe,
 )
-from grasp_sim.episode.sources import BASELINE_SOURCES, BASELINES, ClassifierSource, GraspSource
+from grasp_sim.episode.sources import (
+    BASELINE_SOURCES,
+    BASELINES,
+    ClassifierSource,
+    GeometrySource,
+    GraspSource,
+)
 from grasp_sim.exceptions import ModelFileError, UnknownNameError
 from grasp_sim.paths import REPO_ROOT
 from grasp_sim.vision import (
     FEATURE_SETS,
     GraspClassifier,
-    load_model,
     model_path,
     shipped_path,
 )
+from grasp_sim.vision.geometry import MODEL_KIND, GeometryClassifier, load_classifier
 from grasp_sim.world import layout
 
 PROBE_SIZE = (layout.IMAGE_WIDTH, layout.IMAGE_HEIGHT)  # the episode's default image [px]
@@ -90,6 +98,8 @@ class Arm:
             return PredictorSource(self.name, load_predictor(self.name))
         expect = None if self.kind == KIND_MODEL else self.features
         classifier = _classifier(str(self.model), expect, self.model_sha256)
+        if isinstance(classifier, GeometryClassifier):
+            return GeometrySource(self.features, classifier)
         return ClassifierSource(self.features, classifier)
 
     def identity(self) -> dict[str, Any]:
@@ -170,6 +180,8 @@ def resolve_arm(
         kind, expect, path = KIND_MODEL, None, Path(model)
     sha = file_sha256(path) if path.is_file() else None
     classifier = _classifier(str(path), expect, sha)
+    if isinstance(classifier, GeometryClassifier):
+        return Arm(name, kind, MODEL_KIND, str(path), sha)
     return Arm(name, kind, classifier.feature_set.name, str(path), sha)
 
 
@@ -213,18 +225,22 @@ def resolve_arms(
 
 
 def models_in_dir(names: list[str] | tuple[str, ...], folder: str | Path) -> dict[str, str]:
-    """The model file ``folder/<arm>.npz`` of every classifier arm among ``names``.
+    """The model file ``folder/<arm>.npz`` of every classifier arm among ``names``: each
+    feature set and control, and any other name (no baseline or predictor) whose file is
+    there (``geometry.npz`` of ``grasp-sim train --features geometry``).
 
     Raises:
-        ModelFileError: ``folder`` lacks the file of one of them.
+        ModelFileError: ``folder`` lacks the file of a feature set or control.
     """
     folder = Path(folder)
     models = {}
     for name in names:
+        path = folder / f"{name}.npz"
         if name in FEATURE_SETS or name in CONTROLS:
-            path = folder / f"{name}.npz"
             if not path.is_file():
                 raise ModelFileError(f"--models {folder}: no {path.name} for arm {name!r}")
+            models[name] = str(path)
+        elif name not in BASELINES and not is_predictor_spec(name) and path.is_file():
             models[name] = str(path)
     return models
 
@@ -236,9 +252,12 @@ def _probed(spec: str, width: int, height: int) -> None:
 
 
 @functools.cache
-def _classifier(path: str, expect: str | None, sha256: str | None) -> GraspClassifier:
-    """A model file's classifier, loaded once per process and content (``sha256``)."""
-    return load_model(Path(path), expect=expect)
+def _classifier(
+    path: str, expect: str | None, sha256: str | None
+) -> GraspClassifier | GeometryClassifier:
+    """A model file's classifier, loaded once per process and content (``sha256``): a
+    feature set's, or a stereo-geometry model (which no feature set's arm may take)."""
+    return load_classifier(path, expect)
 
 
 def _shown_path(path: str | None) -> str | None:

@@ -358,7 +358,14 @@ class _EpisodeRun:
         if self.artifacts is not None:
             self.artifacts.left = left
         return Observation(
-            left, right, view.truth, pick_rng, view.depth, view.grasp_mask, view.object_mask
+            left,
+            right,
+            view.truth,
+            pick_rng,
+            view.depth,
+            view.grasp_mask,
+            view.object_mask,
+            view.pipeline,
         )
 
     def choose(self, obs: Observation) -> tuple[Pick, Pixel | None]:

@@ -7,6 +7,8 @@ The pick also says how its 3-D point is found: by stereo, or as the true surface
 
 Kinds shipped here:
     :class:`ClassifierSource`: a feature set's trained classifier (``models/``).
+    :class:`GeometrySource`: the stereo-geometry classifier (where a pixel's 3-D point lies
+        on the object), from a model file.
     :class:`OracleSource`: the upper-rightmost pixel of the ground-truth grasp region, at its
         true depth (the ceiling of the manipulation part).
     :class:`RandomSource`: a random pixel on the object, triangulated like a classifier's
@@ -27,6 +29,7 @@ import numpy as np
 from grasp_sim.episode.picking import choose_grasp_pixel
 from grasp_sim.exceptions import UnknownNameError
 from grasp_sim.vision import FEATURE_SETS, GraspClassifier, load_model
+from grasp_sim.vision.geometry import GeometryClassifier
 from grasp_sim.world.cameras import StereoRig
 
 
@@ -45,6 +48,8 @@ class Observation:
         depth: Ground truth: left depth (H, W) along the optical axis [m].
         grasp_mask: Ground truth: bool (H, W), the object's grasp region in the left image.
         object_mask: Ground truth: bool (H, W), the object in the left image.
+        pipeline_rig: The calibrated rig the episode's stereo triangulates with (its
+            estimate of the head, not the truth); None: ``rig``.
     """
 
     left: np.ndarray
@@ -54,6 +59,7 @@ class Observation:
     depth: np.ndarray
     grasp_mask: np.ndarray
     object_mask: np.ndarray
+    pipeline_rig: object = None
 
 
 @dataclass(frozen=True, eq=False)  # array fields: compare by identity
@@ -123,6 +129,29 @@ class ClassifierSource:
         """The classifier's map and its own threshold, if it has one; the pick snaps (its
         good points straddle silhouettes)."""
         prob = self.classifier.probability_map(observation.left)
+        return Pick(prob=prob, snap=True, threshold=self.classifier.pick_threshold)
+
+
+@dataclass(frozen=True)
+class GeometrySource:
+    """The stereo-geometry classifier (:mod:`grasp_sim.vision.geometry`): the pair matched
+    densely, each pixel's 3-D point placed on the object, its map of P(the grasp holds).
+
+    Attributes:
+        name: The source's name.
+        classifier: The fitted model.
+    """
+
+    name: str
+    classifier: GeometryClassifier
+
+    def propose(self, observation: Observation) -> Pick:
+        """The map from the pair through the episode's calibrated rig; the pick snaps."""
+        from grasp_sim.perception.stereo import triangulate_image
+
+        rig = observation.pipeline_rig or observation.rig
+        points = triangulate_image(observation.left, observation.right, rig)
+        prob = self.classifier.probability_map(points)
         return Pick(prob=prob, snap=True, threshold=self.classifier.pick_threshold)
 
 

@@ -34,6 +34,9 @@ MAX_ABS_WEIGHT = 1e20
 features in float32 (largest 3.4e38): the filter energies of a [0, 1] image stay below 1, so
 no sum of 500 can overflow; fitted weights lie far below the bound (the shipped models' below
 1e5)."""
+GEOMETRY_MODEL_KIND = "stereo_geometry"
+"""``model_kind`` of a stereo-geometry model file (:mod:`grasp_sim.vision.geometry`), which
+this loader refuses: a feature set's file has no ``model_kind``."""
 MAX_MODEL_ARRAY_BYTES = 16 * 2**20
 """Largest array a model file may hold [B] (theta of ``full`` is 4 KB; metadata a few KB)."""
 _KEYS = (
@@ -123,8 +126,6 @@ class GraspClassifier:
 
     def save(self, path: str | Path) -> Path:
         """Writes the model file (``.npz``) and returns its path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {
             "format_version": np.int64(MODEL_FORMAT_VERSION),
             "filter_bank_version": np.int64(FILTER_BANK_VERSION),
@@ -137,9 +138,7 @@ class GraspClassifier:
             "metrics": np.str_(_to_json(self.metrics)),
             "metadata": np.str_(_to_json(self.metadata)),
         }
-        with path.open("wb") as handle:
-            np.savez(handle, **arrays)
-        return path
+        return write_model_arrays(path, arrays)
 
     @classmethod
     def load(cls, path: str | Path, *, expect: str | FeatureSet | None = None) -> GraspClassifier:
@@ -157,6 +156,11 @@ class GraspClassifier:
         path = Path(path)
         if not path.is_file():
             raise ModelFileError(f"no model file at {path}")
+        if is_geometry_model(path):
+            raise ModelFileError(
+                f"model file {path} is a {GEOMETRY_MODEL_KIND} model (it maps a stereo pair: give"
+                " it to an experiment or episode arm), not a feature set's"
+            )
         raw = read_model_arrays(path)
         try:
             version = int(raw["format_version"])
@@ -191,13 +195,7 @@ class GraspClassifier:
             raise ModelFileError(f"model file {path} names unknown energy {energy!r}")
         if not isinstance(metrics, dict) or not isinstance(metadata, dict):
             raise ModelFileError(f"model file {path}: metrics and metadata must be JSON objects")
-        threshold = metadata.get("pick_threshold")
-        if threshold is not None and not (
-            isinstance(threshold, (int, float)) and 0.0 < float(threshold) < 1.0
-        ):
-            raise ModelFileError(
-                f"model file {path}: pick_threshold must be a number in (0, 1), got {threshold!r}"
-            )
+        check_pick_threshold(metadata.get("pick_threshold"), f"model file {path}")
         return cls(fs, theta, bias, Energy(energy), str(raw["fingerprint"]), metrics, metadata)
 
 
@@ -240,8 +238,36 @@ def check_weights(
     return theta, bias
 
 
-def read_model_arrays(path: Path) -> dict[str, np.ndarray]:
-    """The arrays of a model file, each checked from its header before it is read.
+def is_geometry_model(path: str | Path) -> bool:
+    """Whether a file is a stereo-geometry model file (a zip holding ``model_kind.npy``)."""
+    try:
+        with zipfile.ZipFile(Path(path)) as archive:
+            return "model_kind.npy" in archive.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+def write_model_arrays(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
+    """Writes a model file (``np.savez`` of ``arrays``, its folder made) and returns its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("wb") as handle:
+        np.savez(handle, **arrays)
+    return path
+
+
+def check_pick_threshold(value: object, where: str) -> None:
+    """Checks a model file's ``pick_threshold`` (None, or a number in (0, 1)).
+
+    Raises:
+        ModelFileError: Anything else (the message names ``where``).
+    """
+    if value is not None and not (isinstance(value, (int, float)) and 0.0 < float(value) < 1.0):
+        raise ModelFileError(f"{where}: pick_threshold must be a number in (0, 1), got {value!r}")
+
+
+def read_model_arrays(path: Path, keys: tuple[str, ...] = _KEYS) -> dict[str, np.ndarray]:
+    """The arrays ``keys`` of a model file, each checked from its header before it is read.
 
     Raises:
         ModelFileError: Not a zip archive (a ``.npy`` renamed, a truncated file), a key
@@ -255,10 +281,10 @@ def read_model_arrays(path: Path) -> dict[str, np.ndarray]:
     try:
         with zipfile.ZipFile(path) as archive:
             names = set(archive.namelist())
-            missing = [k for k in _KEYS if f"{k}.npy" not in names]
+            missing = [k for k in keys if f"{k}.npy" not in names]
             if missing:
                 raise ModelFileError(f"model file {path} lacks {', '.join(missing)}")
-            return {k: _read_member(archive, f"{k}.npy", path) for k in _KEYS}
+            return {k: _read_member(archive, f"{k}.npy", path) for k in keys}
     except ModelFileError:
         raise
     except Exception as exc:  # zipfile, zlib and numpy's header parser raise many kinds
