@@ -45,7 +45,7 @@ from grasp_sim.vision.classifier import (
 GEOMETRY_FEATURES = ("height", "towards_hand", "across_approach", "off_axis")
 MODEL_KIND = GEOMETRY_MODEL_KIND  # ``model_kind`` of its files, ``features`` of its records
 GEOMETRY_FORMAT_VERSION = 1
-MIN_HEIGHT_M = 0.01  # stereo points this far above the table are taken as the object's
+MIN_HEIGHT_M = 0.015  # stereo points this far above the table are taken as the object's
 MAX_HEIGHT_M = 0.5  # ... and no further (the arm above the table, a mismatch's far point)
 BAND_PX = 12  # the map covers the object and this band around it (the labels' off-object band)
 _KEYS = (
