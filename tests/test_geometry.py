@@ -13,7 +13,7 @@ from grasp_sim.cli import main as cli_main
 from grasp_sim.dataset.labels import label_spec
 from grasp_sim.episode import EpisodeSettings, models_in_dir, resolve_arm, run_episode
 from grasp_sim.episode.sources import GeometrySource
-from grasp_sim.exceptions import ModelFileError
+from grasp_sim.exceptions import ModelFileError, UnknownNameError
 from grasp_sim.paths import MODELS_DIR
 from grasp_sim.vision.geometry import (
     MODEL_KIND,
@@ -172,7 +172,7 @@ def test_fill_gives_a_blank_face_its_neighbours_points() -> None:
 
 def test_arm_of_a_geometry_model(tmp_path: Path, fitted: GeometryClassifier) -> None:
     """A model file of this kind makes a geometry arm under any name but a feature set's;
-    ``--models DIR`` finds it by the arm's name."""
+    ``--models DIR`` finds it by the arm's name; ``geometry`` alone is the shipped file."""
     path = fitted.save(tmp_path / "geometry.npz")
     arm = resolve_arm("geometry", str(path))
     assert (arm.kind, arm.features) == ("model", MODEL_KIND)
@@ -180,6 +180,10 @@ def test_arm_of_a_geometry_model(tmp_path: Path, fitted: GeometryClassifier) -> 
     with pytest.raises(ModelFileError):
         resolve_arm("full", str(path))
     assert models_in_dir(["geometry", "oracle", "silhouette"], tmp_path) == {"geometry": str(path)}
+    shipped = resolve_arm("geometry")  # no file given: the shipped one
+    assert shipped.model == str(SHIPPED) and shipped.features == MODEL_KIND
+    with pytest.raises(UnknownNameError):  # any other name needs a file
+        resolve_arm("geometric")
 
 
 def test_episode_with_the_shipped_geometry_model() -> None:

@@ -27,7 +27,8 @@ def register(commands, bench) -> None:
         "--features",
         required=True,
         help="arm: a feature set (saxena, full, hyp1, hyp2, hyp12), a baseline (oracle, random,"
-        " silhouette), a control (objectness) or a predictor module:callable",
+        " silhouette), a control (objectness), geometry (the stereo-geometry model of"
+        " models/physical) or a predictor module:callable",
     )
     p.add_argument("--models", type=Path, metavar="DIR", help="use the model file DIR/<arm>.npz")
     p.add_argument(

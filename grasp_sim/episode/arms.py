@@ -9,6 +9,8 @@ file or code it ran (``model_sha256``). An arm name is one of:
     a baseline (``oracle``, ``random``, ``silhouette``): the truth-seeing pick rules;
     a control (``objectness``): a ``full`` classifier trained on whole-object labels, shipped
         as ``models/objectness.npz``;
+    ``geometry``: the shipped stereo-geometry model ``models/physical/geometry.npz``
+        (:data:`SHIPPED_MODELS`), or the model file given for it;
     any other name given a model file: that file's classifier, of whatever feature set, or a
         stereo-geometry model (``grasp-sim train --features geometry``; its records'
         ``features`` say ``stereo_geometry``);
@@ -41,7 +43,7 @@ from grasp_sim.episode.sources import (
     GraspSource,
 )
 from grasp_sim.exceptions import ModelFileError, UnknownNameError
-from grasp_sim.paths import REPO_ROOT
+from grasp_sim.paths import MODELS_DIR, REPO_ROOT
 from grasp_sim.vision import (
     FEATURE_SETS,
     GraspClassifier,
@@ -59,6 +61,10 @@ CONTROL_COMMAND = (
     "grasp-sim train --data data/synthetic-s1-n100 --features full --labels object"
     " --name objectness --fraction 0.2 --out models/ --seed 0 (see models/README.md)"
 )
+
+# Shipped model files an arm of that name runs when given none (relative to models/): the
+# stereo-geometry classifier trained on simulated grasp outcomes (models/README.md).
+SHIPPED_MODELS = {"geometry": "physical/geometry.npz"}
 
 KIND_FEATURE_SET = "feature_set"
 KIND_MODEL = "model"  # a name that is no feature set, given a model file
@@ -126,7 +132,7 @@ class Arm:
 
 def known_arm_names() -> list[str]:
     """Every arm name that needs no model file or code: feature sets, baselines, controls."""
-    return [*FEATURE_SETS, *BASELINES, *CONTROLS]
+    return [*FEATURE_SETS, *BASELINES, *CONTROLS, *SHIPPED_MODELS]
 
 
 def check_arm_name(name: str, model: str | Path | None = None) -> str:
@@ -177,7 +183,8 @@ def resolve_arm(
     elif name in CONTROLS:
         kind, expect, path = KIND_CONTROL, CONTROLS[name], _control_path(name, model, perception)
     else:
-        kind, expect, path = KIND_MODEL, None, Path(model)
+        kind, expect = KIND_MODEL, None
+        path = Path(model) if model is not None else MODELS_DIR / SHIPPED_MODELS[name]
     sha = file_sha256(path) if path.is_file() else None
     classifier = _classifier(str(path), expect, sha)
     if isinstance(classifier, GeometryClassifier):
