@@ -425,7 +425,9 @@ def train_geometry(
     )
     heldout = {k: round(v, 4) if np.isfinite(v) else None for k, v in scores.items()}
     meta = {**clf.metadata, "heldout": {**heldout, "n_images": len(held)}}
-    clf = dataclasses_replace(clf, fingerprint=dataset.fingerprint, metadata=meta)
+    stored = {k: None if isinstance(v, float) and not np.isfinite(v) else v
+              for k, v in metrics.to_dict().items()}  # fmt: skip
+    clf = dataclasses_replace(clf, fingerprint=dataset.fingerprint, metrics=stored, metadata=meta)
     return clf, metrics
 
 

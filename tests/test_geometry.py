@@ -24,6 +24,7 @@ from grasp_sim.vision.geometry import (
     object_region,
     point_features,
     table_floor,
+    table_plane,
 )
 from grasp_sim.world.layout import TABLE_TOP_Z
 
@@ -87,6 +88,14 @@ def test_model_file_round_trip_and_corruption(fitted: GeometryClassifier, tmp_pa
         return out
 
     cases = [
+        broken(powers=np.int64(2)),
+        broken(powers=fitted.powers.astype(float) + 0.5),
+        broken(powers=np.vstack([fitted.powers[:-1], [[3, 0, 0, 0]]])),
+        broken(powers=np.zeros((0, 4), int), mean=np.zeros(0), scale=np.ones(0), theta=np.zeros(0)),
+        broken(metadata=np.str_('{"table_z": NaN}')),
+        broken(metadata=np.str_('{"table_z": 0.75, "min_height_m": "x"}')),
+        broken(metadata=np.str_('{"table_z": 0.75, "min_height_m": -0.01}')),
+        broken(metrics=np.str_("[1, 2]")),
         broken(theta=np.full(len(fitted.theta), np.nan)),
         broken(scale=np.zeros(len(fitted.scale))),
         broken(mean=np.zeros(3)),
@@ -155,12 +164,13 @@ def test_table_plane_is_fitted_to_what_stereo_sees() -> None:
     table = np.isfinite(seen[..., 2]) & (points[..., 2] == TABLE_TOP_Z)
     assert np.abs(floor - (TABLE_TOP_Z + tilt - 0.012))[table].max() < 0.001
     assert object_region(seen[..., 2] - floor, 0.01).sum() == 400
-    assert np.all(table_floor(np.full((10, 10, 3), np.nan), 0.7) == 0.7)
+    assert table_plane(np.full((10, 10, 3), np.nan), 0.7).tolist() == [0.0, 0.0, 0.7]
 
 
-def test_fill_gives_a_blank_face_its_neighbours_points() -> None:
-    """Pixels of the object without a disparity take the nearest point of the object; the
-    table's holes stay holes."""
+def test_fill_gives_a_blank_face_its_neighbours_points(fitted: GeometryClassifier) -> None:
+    """Pixels of the object without a disparity take the nearest point of the object, and
+    their height is measured from the tilted table under that point (6 cm, as the block's
+    other pixels); the table's holes stay holes."""
     points = _table_with_block(patch=False)
     points[58:62, 78:82] = np.nan  # a blank patch on the block
     region = object_region(points[..., 2] - TABLE_TOP_Z, 0.015)
@@ -168,6 +178,13 @@ def test_fill_gives_a_blank_face_its_neighbours_points() -> None:
     assert np.isfinite(filled[58:62, 78:82]).all()
     assert filled[60, 80, 2] == pytest.approx(TABLE_TOP_Z + 0.06)
     assert np.isnan(filled[0, 0]).all()
+    tilted = points.copy()
+    tilted[..., 2] += np.tan(np.deg2rad(0.5)) * (points[..., 0] - 0.5) - 0.012
+    near, X = fitted.map_facts(tilted)
+    heights = np.full(near.shape, np.nan)
+    heights[near] = X[:, 0]
+    assert heights[58:62, 78:82] == pytest.approx(0.06, abs=5e-4)
+    assert heights[51, 71] == pytest.approx(0.06, abs=5e-4)
 
 
 def test_arm_of_a_geometry_model(tmp_path: Path, fitted: GeometryClassifier) -> None:
@@ -187,9 +204,9 @@ def test_arm_of_a_geometry_model(tmp_path: Path, fitted: GeometryClassifier) -> 
 
 
 def test_episode_with_the_shipped_geometry_model() -> None:
-    """One bumblebee2 episode with the shipped model: the map is high somewhere near the
-    object, the pick lies within the band around it, and the same seed gives the same
-    record."""
+    """One bumblebee2 episode with the shipped model: the map has good points, the pick's
+    stereo point lies within 3 cm of the true surface point, and the same seed gives the
+    same record."""
     source = GeometrySource("geometry", GeometryClassifier.load(SHIPPED))
     settings = EpisodeSettings(perception="bumblebee2")
     record = run_episode("mug", source, 3, settings)
@@ -215,8 +232,8 @@ def labelled(tmp_path_factory) -> gd.Dataset:
 
 
 def test_cli_trains_and_scores_a_geometry_model(labelled: gd.Dataset, tmp_path: Path) -> None:
-    """``train --features geometry`` writes a model the AUC report scores; its split is the
-    feature sets' one."""
+    """``train --features geometry`` writes a model (its training metrics inside) that the
+    AUC report scores over every candidate."""
     from grasp_sim.analysis.outcomes import outcome_auc
 
     code = cli_main(
@@ -227,6 +244,7 @@ def test_cli_trains_and_scores_a_geometry_model(labelled: gd.Dataset, tmp_path: 
     clf = load_classifier(tmp_path / "geometry.npz")
     assert isinstance(clf, GeometryClassifier) and clf.fingerprint == labelled.fingerprint
     assert clf.metadata["training"]["n_train_images"] == 2
+    assert clf.metrics["n_train_images"] == 2 and clf.metrics["feature_set"] == MODEL_KIND
     auc = outcome_auc(clf, labelled, range(len(labelled)))
     assert auc["n"] == 36 and 0.0 <= auc["holds"] <= 1.0
 
@@ -256,11 +274,13 @@ def test_shipped_geometry_model_loads() -> None:
         assert "model_kind.npy" in archive.namelist()
 
 
-def test_bench_episode_times_a_model_file_arm(capsys) -> None:
-    """``bench episode --models DIR`` times the arm of DIR/<features>.npz (one episode)."""
-    code = cli_main(
-        ["bench", "episode", "--object", "mug", "--features", "geometry", "--models",
-         str(SHIPPED.parent), "--repeats", "1", "--json"]
-    )  # fmt: skip
+def test_bench_episode_times_a_model_file_arm(tmp_path: Path, capsys) -> None:
+    """``bench episode --models DIR`` times the arm of DIR/<features>.npz (one episode); a
+    folder without that file is one line, exit 2 (not the shipped file in its place)."""
+    args = ["bench", "episode", "--object", "mug", "--features", "geometry", "--repeats", "1"]
+    assert cli_main([*args, "--models", str(SHIPPED.parent), "--json"]) == 0
     out = capsys.readouterr().out
-    assert code == 0 and '"features": "geometry"' in out and "classify_s" in out
+    assert '"features": "geometry"' in out and "classify_s" in out
+    assert cli_main([*args, "--models", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "geometry.npz" in err[0]

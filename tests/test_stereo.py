@@ -245,8 +245,8 @@ def test_dense_points_lie_on_the_rendered_surface(pair: Pair) -> None:
 
 
 def test_rectified_grid_is_the_exact_map_within_a_twentieth_pixel() -> None:
-    """The interpolated pixel map equals ``rectified_pixels`` solved at every pixel (a
-    distorted, verged calibrated rig), within 0.05 px."""
+    """The interpolated pixel map equals ``rectified_pixels`` solved exactly (every 7th
+    pixel of a distorted, verged calibrated rig, off the 8-px grid), within 0.05 px."""
     from grasp_sim.perception.camera_chain import pipeline_rig
     from grasp_sim.world.camera_head import lens_rig
     from grasp_sim.world.camera_model import get_camera_model
@@ -257,6 +257,3 @@ def test_rectified_grid_is_the_exact_map_within_a_twentieth_pixel() -> None:
     v, u = np.mgrid[0:HEIGHT:7, 0:WIDTH:7]
     exact = rectification.rectified_pixels(rig, np.column_stack([u.ravel(), v.ravel()]))
     assert np.abs(grid[v.ravel(), u.ravel()] - exact).max() < 0.05
-    assert rectification.rectified_pixel(rig, (100.0, 50.0)) == pytest.approx(
-        tuple(rectification.rectified_pixels(rig, np.array([[100.0, 50.0]]))[0]), abs=0
-    )

@@ -44,7 +44,7 @@ def geometry_scores(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.n
     """:func:`candidate_logits` of a stereo-geometry classifier: its P(holds) of each
     candidate's facts seen from its true point (:func:`image_geometry`, ``"seen"``), 0 for a
     candidate without a depth (no point, no grasp)."""
-    out = []
+    out = [(np.zeros(0), np.zeros(0, int), np.zeros(0, bool), np.zeros(0, bool))]
     for i in indices:
         X, y, on, near = image_geometry(dataset, int(i), "seen")
         p = np.zeros(len(y))

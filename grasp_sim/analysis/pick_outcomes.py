@@ -53,6 +53,7 @@ class PickLabeller:
         for k, (name, path) in enumerate(self.models.items()):
             clf = load_classifier(path)
             if isinstance(clf, GeometryClassifier):
+                lab.restore()  # the settled scene, not the one a model's grasp before left
                 prob = self.stereo_map(clf, lab.scene, view.model)
             else:
                 prob = clf.probability_map(rgb)
@@ -145,7 +146,8 @@ def pick_outcomes(
     spec = dataset_spec(dataset)
     args = [
         (dict(models), spec, int(i), dataset.entries[i]["class"], int(dataset.entries[i]["seed"]),
-         dataset.image(int(i)), np.array(dataset.physical_labels(int(i))["pixels"], int))
+         dataset.image(int(i)),
+         np.array(dataset.physical_labels(int(i))["pixels"], int).reshape(-1, 2))
         for i in indices
     ]  # fmt: skip
     if workers > 1:
@@ -182,7 +184,7 @@ def _map_auc(dataset: Dataset, indices: Sequence[int], scores: Sequence[np.ndarr
     p, y, on, near = [], [], [], []
     for i, s in zip(indices, scores, strict=True):
         labels, mask = dataset.physical_labels(int(i)), dataset.object_mask(int(i))
-        uv = np.array(labels["pixels"], int)
+        uv = np.array(labels["pixels"], int).reshape(-1, 2)
         p.append(np.asarray(s, float))
         y.append(np.array(labels["success"], int))
         on.append(mask[uv[:, 1], uv[:, 0]])

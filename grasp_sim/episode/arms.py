@@ -233,17 +233,17 @@ def resolve_arms(
 
 def models_in_dir(names: list[str] | tuple[str, ...], folder: str | Path) -> dict[str, str]:
     """The model file ``folder/<arm>.npz`` of every classifier arm among ``names``: each
-    feature set and control, and any other name (no baseline or predictor) whose file is
-    there (``geometry.npz`` of ``grasp-sim train --features geometry``).
+    feature set, control and shipped model (``geometry``), and any other name (no baseline
+    or predictor) whose file is there.
 
     Raises:
-        ModelFileError: ``folder`` lacks the file of a feature set or control.
+        ModelFileError: ``folder`` lacks the file of a feature set, control or shipped model.
     """
     folder = Path(folder)
     models = {}
     for name in names:
         path = folder / f"{name}.npz"
-        if name in FEATURE_SETS or name in CONTROLS:
+        if name in FEATURE_SETS or name in CONTROLS or name in SHIPPED_MODELS:
             if not path.is_file():
                 raise ModelFileError(f"--models {folder}: no {path.name} for arm {name!r}")
             models[name] = str(path)

@@ -47,6 +47,7 @@ MODEL_KIND = GEOMETRY_MODEL_KIND  # ``model_kind`` of its files, ``features`` of
 GEOMETRY_FORMAT_VERSION = 1
 MIN_HEIGHT_M = 0.015  # stereo points this far above the table are taken as the object's
 MAX_HEIGHT_M = 0.5  # ... and no further (the arm above the table, a mismatch's far point)
+MAX_DEGREE = 2  # the polynomial's degree (a model file may not hold a higher one)
 BAND_PX = 12  # the map covers the object and this band around it (the labels' off-object band)
 _KEYS = (
     "format_version",
@@ -75,10 +76,11 @@ TABLE_FIT_POINTS = 4000  # stereo points the table plane is fitted to
 TABLE_FIT_TOL_M = 0.004  # a point within this of the plane is the table's
 
 
-def table_floor(points: np.ndarray, table_z: float) -> np.ndarray:
-    """The table's height under every point of a (H, W, 3) map [m], (H, W): a plane fitted
-    to the points by RANSAC (scikit-learn's ``RANSACRegressor``, fixed seed; the table fills
-    most of the view), or ``table_z`` where fewer than 100 points have a depth.
+def table_plane(points: np.ndarray, table_z: float) -> np.ndarray:
+    """The table as the points see it: (a, b, c) of z = a x + b y + c [m], fitted to a
+    (H, W, 3) map by RANSAC (scikit-learn's ``RANSACRegressor``, fixed seeds; the table fills
+    most of the view); the level plane at ``table_z`` where fewer than 100 points have a
+    depth or no plane gathers a consensus.
 
     A stereo head's believed pose is off by its hand-eye error (a few mm and a fraction of a
     degree here): the table it sees lies up to ~1.5 cm below the true one and tilted, so a
@@ -86,16 +88,29 @@ def table_floor(points: np.ndarray, table_z: float) -> np.ndarray:
     """
     from sklearn.linear_model import LinearRegression, RANSACRegressor
 
+    level = np.array([0.0, 0.0, float(table_z)])
     flat = points.reshape(-1, 3)
     valid = np.flatnonzero(np.isfinite(flat).all(axis=1))
     if len(valid) < 100:
-        return np.full(points.shape[:2], table_z)
+        return level
     pick = np.random.default_rng(0).choice(valid, min(TABLE_FIT_POINTS, len(valid)), replace=False)
-    fit = RANSACRegressor(
-        LinearRegression(), residual_threshold=TABLE_FIT_TOL_M, random_state=0
-    ).fit(flat[pick, :2], flat[pick, 2])
-    xy = np.nan_to_num(flat[:, :2])
-    return fit.predict(xy).reshape(points.shape[:2])
+    ransac = RANSACRegressor(LinearRegression(), residual_threshold=TABLE_FIT_TOL_M, random_state=0)
+    try:
+        fit = ransac.fit(flat[pick, :2], flat[pick, 2]).estimator_
+    except ValueError:  # no consensus (scikit-learn raises): no table in view
+        return level
+    return np.array([*fit.coef_, fit.intercept_], dtype=np.float64)
+
+
+def table_floor(points: np.ndarray, table_z: float) -> np.ndarray:
+    """The table's height under every point of a (..., 3) map [m], (...,): the plane of
+    :func:`table_plane` at each point's (x, y) (NaN where a point has none)."""
+    return _plane_z(table_plane(points, table_z), points)
+
+
+def _plane_z(plane: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Height of the plane (a, b, c) under points (..., 3), (...,)."""
+    return plane[0] * points[..., 0] + plane[1] * points[..., 1] + plane[2]
 
 
 def fill_object_points(points: np.ndarray, region: np.ndarray) -> np.ndarray:
@@ -190,7 +205,7 @@ class GeometryClassifier:
         from sklearn.linear_model import LogisticRegression
         from sklearn.preprocessing import PolynomialFeatures, StandardScaler
 
-        poly = PolynomialFeatures(2, include_bias=False).fit(X)
+        poly = PolynomialFeatures(MAX_DEGREE, include_bias=False).fit(X)
         terms = poly.transform(X)
         scaler = StandardScaler().fit(terms)
         lr = LogisticRegression(max_iter=3000).fit(scaler.transform(terms), y)
@@ -214,27 +229,35 @@ class GeometryClassifier:
         z = ((terms - self.mean) / self.scale) @ self.theta + self.bias
         return 1.0 / (1.0 + np.exp(-np.clip(z, -80.0, 80.0)))
 
-    def probability_map(self, points: np.ndarray) -> np.ndarray:
-        """P(the grasp holds) at every pixel of a (H, W, 3) map of world points [m] (NaN: no
-        point), (H, W) float32. Heights are above the table the points show
-        (:func:`table_floor`); the object is :func:`object_region`, its holes filled
-        (:func:`fill_object_points`), its middle the mean (x, y) of its points; the map is 0
-        further than :data:`BAND_PX` from the object
-        (what training's candidates cover: the object and a band around it), where a pixel
-        has no point, and everywhere when no object stands on the table."""
+    def map_facts(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The facts an episode measures: (pixels (H, W) bool within :data:`BAND_PX` of the
+        object, their facts (N, 4) [m], NaN where a pixel has no point), or None when no
+        object stands on the table. Heights are above the table the points show
+        (:func:`table_plane`); the object is :func:`object_region`, its holes filled
+        (:func:`fill_object_points`), its middle the mean (x, y) of its points."""
         import cv2
 
-        h, w = points.shape[:2]
-        out = np.zeros((h, w), dtype=np.float32)
-        floor = table_floor(points, self.table_z)
-        region = object_region(points[..., 2] - floor, self.min_height_m)
+        plane = table_plane(points, self.table_z)
+        region = object_region(points[..., 2] - _plane_z(plane, points), self.min_height_m)
         if region is None:
-            return out
+            return None
         points = fill_object_points(points, region)
         middle = points[region][:, :2].mean(axis=0)
         side = 2 * BAND_PX + 1
         near = cv2.dilate(region.astype(np.uint8), np.ones((side, side), np.uint8)).astype(bool)
-        X = point_features(points[near], middle, floor[near])
+        # The floor under the filled points too: a hole's point is its neighbour's.
+        return near, point_features(points[near], middle, _plane_z(plane, points[near]))
+
+    def probability_map(self, points: np.ndarray) -> np.ndarray:
+        """P(the grasp holds) at every pixel of a (H, W, 3) map of world points [m] (NaN: no
+        point), (H, W) float32, from :meth:`map_facts`: 0 further than :data:`BAND_PX` from
+        the object (what training's candidates cover: the object and a band around it), where
+        a pixel has no point, and everywhere when no object stands on the table."""
+        out = np.zeros(points.shape[:2], dtype=np.float32)
+        facts = self.map_facts(points)
+        if facts is None:
+            return out
+        near, X = facts
         ok = np.isfinite(X).all(axis=1)
         values = np.zeros(len(X), dtype=np.float32)
         values[ok] = self.probability(X[ok])
@@ -263,7 +286,9 @@ class GeometryClassifier:
 
         Raises:
             ModelFileError: Missing, truncated or corrupt, of another kind or version, or
-                with arrays of the wrong shapes, non-finite numbers, or no ``table_z``.
+                with arrays of the wrong shapes, exponents that are not integers of degree
+                <= 2, non-finite numbers, a non-positive scale, no finite ``table_z``, a
+                ``min_height_m`` that is not a positive number, or a bad pick threshold.
         """
         path = Path(path)
         if not path.is_file():
@@ -282,17 +307,34 @@ class GeometryClassifier:
                 f"model file {path} is a {kind!r} model of version {version}; this grasp_sim "
                 f"reads {MODEL_KIND!r} version {GEOMETRY_FORMAT_VERSION}"
             )
+        raw_powers = np.asarray(raw["powers"])
+        if (
+            raw_powers.dtype.kind not in "iu"
+            or powers.ndim != 2
+            or powers.shape[1] != len(GEOMETRY_FEATURES)
+            or len(powers) == 0
+            or (powers < 0).any()
+            or powers.sum(axis=1).max() > MAX_DEGREE
+        ):
+            raise ModelFileError(
+                f"model file {path}: powers must be (terms, 4) integer exponents of degree at"
+                f" most {MAX_DEGREE}"
+            )
         n = len(powers)
-        if powers.ndim != 2 or powers.shape[1] != len(GEOMETRY_FEATURES) or (powers < 0).any():
-            raise ModelFileError(f"model file {path}: powers must be (terms, 4) exponents")
         if any(a.shape != (n,) for a in arrays):
             raise ModelFileError(f"model file {path}: mean, scale and theta must be ({n},)")
         if not all(np.isfinite(a).all() for a in arrays) or not np.isfinite(bias):
             raise ModelFileError(f"model file {path} holds non-finite numbers")
         if (arrays[1] <= 0).any():
             raise ModelFileError(f"model file {path}: scale must be positive")
-        if not isinstance(metadata, dict) or not isinstance(metadata.get("table_z"), float):
-            raise ModelFileError(f"model file {path}: metadata must give table_z")
+        if not isinstance(metadata, dict) or not isinstance(metrics, dict):
+            raise ModelFileError(f"model file {path}: metrics and metadata must be JSON objects")
+        for key, default in (("table_z", None), ("min_height_m", MIN_HEIGHT_M)):
+            value = metadata.get(key, default)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ModelFileError(f"model file {path}: metadata must give {key} in metres")
+            if not np.isfinite(value) or (key == "min_height_m" and value <= 0):
+                raise ModelFileError(f"model file {path}: {key} must be finite (and positive)")
         check_pick_threshold(metadata.get("pick_threshold"), f"model file {path}")
         return cls(powers, *arrays, bias, str(raw["fingerprint"]), metrics, metadata)
 
