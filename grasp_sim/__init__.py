@@ -25,4 +25,5 @@ if "MUJOCO_GL" not in os.environ:
 if os.environ["MUJOCO_GL"] in ("egl", "osmesa"):
     os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
-__version__ = "0.1.0"
+VERSION = "0.1.0"  # what the CLI and dataset headers report
+__version__ = VERSION  # the packaging convention

@@ -53,9 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="grasp_sim: vision-based grasping of novel objects, simulated headless "
         "(MuJoCo Barrett WAM + BarrettHand, Bumblebee-2-like stereo head).",
     )
-    import grasp_sim
+    from grasp_sim import VERSION
 
-    parser.add_argument("--version", action="version", version=f"grasp-sim {grasp_sim.__version__}")
+    parser.add_argument("--version", action="version", version=f"grasp-sim {VERSION}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     commands.required = True
     bench_parser = commands.add_parser("bench", help="benchmarks (speed targets)")

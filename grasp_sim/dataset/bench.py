@@ -6,8 +6,8 @@ from __future__ import annotations
 import tempfile
 import time
 from dataclasses import replace
+from importlib.metadata import version
 
-import mujoco
 import numpy as np
 
 from grasp_sim.dataset.generation import generate
@@ -103,7 +103,7 @@ def profile_image(labels: LabelSpec, seed: int = BENCH_SEED) -> dict:
         "grasp_sim_s_mean": round(float(np.mean(sim_s)), 3),
         "grasp_steps_mean": round(float(np.mean(sim_s)) / step, 1),
         "steps_per_wall_s": round(float(np.sum(sim_s) / step / np.sum(grasp_s)), 0),
-        "mujoco": mujoco.__version__,
+        "mujoco": version("mujoco"),
     }
 
 

@@ -173,13 +173,13 @@ def write_manifest(out: Path, rows: dict[int, dict]) -> None:
 
 def write_header(out: Path, spec: DatasetSpec, rows: dict[int, dict]) -> None:
     """Writes the header: the dataset's identity and how many of its images are done."""
-    import grasp_sim
+    from grasp_sim import VERSION
 
     header = {
         **identity(spec),
         "size": spec.size,
         "done": len(rows),
         "complete": len(rows) == spec.size,
-        "generator": f"grasp_sim {grasp_sim.__version__}",
+        "generator": f"grasp_sim {VERSION}",
     }
     write_atomic(out / HEADER_FILE, (json.dumps(header, indent=2) + "\n").encode())
