@@ -332,6 +332,24 @@ def train_feature_set(
     return clf, metrics
 
 
+def outcome_aucs(
+    score: np.ndarray, y: np.ndarray, on: np.ndarray, near: np.ndarray
+) -> dict[str, float]:
+    """ROC-AUC of candidates' scores against their outcomes: ``roc_auc`` (all),
+    ``roc_auc_near`` (on the object or within the off-object band), ``roc_auc_object`` (on
+    it); nan where one outcome is missing."""
+    from sklearn.metrics import roc_auc_score
+
+    def auc(keep: np.ndarray) -> float:
+        return float(roc_auc_score(y[keep], score[keep])) if len(set(y[keep])) == 2 else np.nan
+
+    return {
+        "roc_auc": auc(np.ones(len(y), bool)),
+        "roc_auc_near": auc(near),
+        "roc_auc_object": auc(on),
+    }
+
+
 def _provenance(
     dataset: Dataset, settings: TrainSettings, n_images: int, n_pixels: int, extra: dict | None
 ) -> dict[str, Any]:
@@ -377,9 +395,7 @@ def train_geometry(
             ``physical`` (the model is fitted to outcomes only).
         ConfigError: No image is left to score on.
     """
-    from sklearn.metrics import roc_auc_score
-
-    from grasp_sim.dataset.geometry import candidate_geometry
+    from grasp_sim.dataset.geometry import candidate_facts, candidate_geometry
     from grasp_sim.exceptions import DatasetError
     from grasp_sim.vision.geometry import MODEL_KIND, GeometryClassifier
     from grasp_sim.world.layout import TABLE_TOP_Z
@@ -401,13 +417,11 @@ def train_geometry(
     t1 = time.perf_counter()
     clf = GeometryClassifier.fit(x, y, table_z=TABLE_TOP_Z, metadata=meta)
     t2 = time.perf_counter()
-    scores = {}
-    for key, near in (("roc_auc", False), ("roc_auc_near", True)):
-        xe, ye = candidate_geometry(dataset, held, near_only=near, middle="seen")
-        ok = len(set(ye.tolist())) == 2
-        scores[key] = float(roc_auc_score(ye, clf.probability(xe))) if ok else float("nan")
-    xe, ye = candidate_geometry(dataset, held, middle="seen")
-    accuracy = float(np.mean((clf.probability(xe) >= 0.5) == ye)) if len(ye) else float("nan")
+    xe, ye, on, near = candidate_facts(dataset, held, middle="seen")
+    pe = clf.probability(xe)
+    aucs = outcome_aucs(pe, ye, on, near)
+    scores = {k: aucs[k] for k in ("roc_auc", "roc_auc_near")}
+    accuracy = float(np.mean((pe >= 0.5) == ye)) if len(ye) else float("nan")
     t3 = time.perf_counter()
     metrics = TrainMetrics(
         feature_set=MODEL_KIND,

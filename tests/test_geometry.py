@@ -22,8 +22,8 @@ from grasp_sim.vision.geometry import (
     is_geometry_model,
     load_classifier,
     object_region,
+    plane_height,
     point_features,
-    table_floor,
     table_plane,
 )
 from grasp_sim.world.layout import TABLE_TOP_Z
@@ -160,7 +160,7 @@ def test_table_plane_is_fitted_to_what_stereo_sees() -> None:
     tilt = np.tan(np.deg2rad(0.5)) * (points[..., 0] - 0.5)
     seen = points.copy()
     seen[..., 2] += tilt - 0.012
-    floor = table_floor(seen, TABLE_TOP_Z)
+    floor = plane_height(table_plane(seen, TABLE_TOP_Z), seen)
     table = np.isfinite(seen[..., 2]) & (points[..., 2] == TABLE_TOP_Z)
     assert np.abs(floor - (TABLE_TOP_Z + tilt - 0.012))[table].max() < 0.001
     assert object_region(seen[..., 2] - floor, 0.01).sum() == 400

@@ -16,7 +16,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 
 from grasp_sim.dataset import Dataset
-from grasp_sim.dataset.geometry import candidate_geometry, image_geometry
+from grasp_sim.dataset.geometry import candidate_flags, candidate_geometry, image_geometry
 from grasp_sim.vision.geometry import GeometryClassifier
 
 
@@ -24,7 +24,6 @@ def candidate_logits(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.
     """(logits (N,), outcomes (N,) int8, on-object flags (N,) bool, near-object flags (N,)
     bool: on the object or within the off-object band, i.e. not a background candidate)
     over the candidates of the images ``indices``."""
-    from grasp_sim.dataset.physical import near_object
     from grasp_sim.training import candidate_pixels
     from grasp_sim.vision import materialize
 
@@ -34,9 +33,9 @@ def candidate_logits(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.
         x = materialize(dataset.image(int(i)), clf.feature_set.name, pixels)
         logits.append(x.astype(np.float64) @ clf.theta + clf.bias)
         ys.append(y)
-        mask = dataset.object_mask(int(i))
-        on_obj.append(mask[pixels[:, 0], pixels[:, 1]])
-        near.append(near_object(mask)[pixels[:, 0], pixels[:, 1]])
+        _, _, on, nr = candidate_flags(dataset, int(i))
+        on_obj.append(on)
+        near.append(nr)
     return tuple(np.concatenate(a) for a in (logits, ys, on_obj, near))
 
 
@@ -64,18 +63,12 @@ def outcome_auc(clf, dataset: Dataset, indices: Iterable[int]) -> dict[str, floa
         ones), ``n``, ``holds`` (share of candidates that held); an AUC is nan where one
         outcome is missing.
     """
-    from sklearn.metrics import roc_auc_score
+    from grasp_sim.training import outcome_aucs
 
     scores = geometry_scores if isinstance(clf, GeometryClassifier) else candidate_logits
     logit, y, on, near = scores(clf, dataset, indices)
-
-    def auc(mask: np.ndarray) -> float:
-        return float(roc_auc_score(y[mask], logit[mask])) if len(set(y[mask])) == 2 else np.nan
-
     return {
-        "roc_auc": auc(np.ones(len(y), bool)),
-        "roc_auc_near": auc(near),
-        "roc_auc_object": auc(on),
+        **outcome_aucs(logit, y, on, near),
         "n": int(len(y)),
         "holds": float(np.mean(y)) if len(y) else np.nan,
     }

@@ -75,10 +75,9 @@ class PickLabeller:
         image's camera model (noise and hand-eye error drawn from the image's seed), matched
         densely through the calibrated rig."""
         from grasp_sim.perception.camera_chain import observe
-        from grasp_sim.perception.stereo import triangulate_image
 
         seen = observe(scene, camera, self.seed)
-        return clf.probability_map(triangulate_image(seen.left, seen.right, seen.pipeline))
+        return clf.stereo_map(seen.left, seen.right, seen.pipeline)
 
     def pick(self, prob: np.ndarray, rig, threshold: float | None = None) -> tuple[int, int] | None:
         """The episode's pixel from a probability map (threshold, ROI, speckle, the rule);
@@ -176,23 +175,10 @@ def pick_outcomes(
 def _map_auc(dataset: Dataset, indices: Sequence[int], scores: Sequence[np.ndarray]) -> dict:
     """ROC-AUC of a map re-made on each image (for a stereo-geometry model, from the stereo
     pair: what the robot sees) at the stored candidates against their outcomes: all, near the
-    object, on it."""
-    from sklearn.metrics import roc_auc_score
+    object, on it (``training.outcome_aucs``)."""
+    from grasp_sim.dataset.geometry import candidate_flags
+    from grasp_sim.training import outcome_aucs
 
-    from grasp_sim.dataset.physical import near_object
-
-    p, y, on, near = [], [], [], []
-    for i, s in zip(indices, scores, strict=True):
-        labels, mask = dataset.physical_labels(int(i)), dataset.object_mask(int(i))
-        uv = np.array(labels["pixels"], int).reshape(-1, 2)
-        p.append(np.asarray(s, float))
-        y.append(np.array(labels["success"], int))
-        on.append(mask[uv[:, 1], uv[:, 0]])
-        near.append(near_object(mask)[uv[:, 1], uv[:, 0]])
-    p, y, on, near = (np.concatenate(a) for a in (p, y, on, near))
-
-    def auc(keep: np.ndarray) -> float:
-        return float(roc_auc_score(y[keep], p[keep])) if len(set(y[keep])) == 2 else float("nan")
-
-    everything = np.ones(len(y), bool)
-    return {"roc_auc": auc(everything), "roc_auc_near": auc(near), "roc_auc_object": auc(on)}
+    flags = [candidate_flags(dataset, int(i))[1:] for i in indices]
+    y, on, near = (np.concatenate(a) for a in zip(*flags, strict=True))
+    return outcome_aucs(np.concatenate([np.asarray(s, float) for s in scores]), y, on, near)

@@ -13,6 +13,17 @@ import numpy as np
 from grasp_sim.dataset.reader import Dataset
 
 
+def candidate_flags(dataset: Dataset, i: int) -> tuple[np.ndarray, ...]:
+    """The candidates of image ``i``: (pixels (N, 2) (u, v) [px], outcomes (N,) int,
+    on-object flags (N,), near-object flags (N,): on it or within the off-object band)."""
+    from grasp_sim.dataset.physical import near_object
+
+    labels, mask = dataset.physical_labels(int(i)), dataset.object_mask(int(i))
+    uv = np.array(labels["pixels"], int).reshape(-1, 2)
+    u, v = uv[:, 0], uv[:, 1]
+    return uv, np.array(labels["success"], int), mask[v, u], near_object(mask)[v, u]
+
+
 def image_geometry(dataset: Dataset, i: int, middle: str = "pose") -> tuple[np.ndarray, ...]:
     """The 3-D facts of every candidate of image ``i`` from its true point: (X (N, 4) [m] in
     the order of :data:`~grasp_sim.vision.geometry.GEOMETRY_FEATURES`, NaN for a candidate
@@ -28,18 +39,14 @@ def image_geometry(dataset: Dataset, i: int, middle: str = "pose") -> tuple[np.n
     above the table (what a stereo head measures: the facts of
     :class:`~grasp_sim.vision.geometry.GeometryClassifier`; all NaN when no candidate with a
     depth lies on the object)."""
-    from grasp_sim.dataset.physical import near_object
     from grasp_sim.vision.geometry import GEOMETRY_FEATURES, point_features
     from grasp_sim.world.layout import TABLE_TOP_Z
 
     if middle not in ("pose", "seen"):
         raise ValueError(f"middle must be 'pose' or 'seen', not {middle!r}")
-    labels, mask = dataset.physical_labels(int(i)), dataset.object_mask(int(i))
-    uv = np.array(labels["pixels"], int).reshape(-1, 2)
-    y = np.array(labels["success"], int)
-    points = np.array([[np.nan] * 3 if p is None else p for p in labels["points"]], float)
-    points = points.reshape(-1, 3)
-    on, near = mask[uv[:, 1], uv[:, 0]], near_object(mask)[uv[:, 1], uv[:, 0]]
+    _, y, on, near = candidate_flags(dataset, i)
+    points = [[np.nan] * 3 if p is None else p for p in dataset.physical_labels(int(i))["points"]]
+    points = np.array(points, float).reshape(-1, 3)
     X = np.full((len(y), len(GEOMETRY_FEATURES)), np.nan)
     seen = on & np.isfinite(points).all(axis=1)
     if middle == "pose":
@@ -50,16 +57,24 @@ def image_geometry(dataset: Dataset, i: int, middle: str = "pose") -> tuple[np.n
     return X, y, on, near
 
 
+def candidate_facts(
+    dataset: Dataset, indices: Iterable[int], middle: str = "pose"
+) -> tuple[np.ndarray, ...]:
+    """The facts (:func:`image_geometry`), outcomes and on- and near-object flags of the
+    candidates of ``indices`` that have facts: (X (N, 4) [m], y (N,), on (N,), near (N,))."""
+    rows = [(np.zeros((0, 4)), np.zeros(0, int), np.zeros(0, bool), np.zeros(0, bool))]
+    for i in indices:
+        X, y, on, near = image_geometry(dataset, int(i), middle)
+        keep = np.isfinite(X).all(axis=1)
+        rows.append((X[keep], y[keep], on[keep], near[keep]))
+    return tuple(np.concatenate(a) for a in zip(*rows, strict=True))
+
+
 def candidate_geometry(
     dataset: Dataset, indices: Iterable[int], near_only: bool = False, middle: str = "pose"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The facts (:func:`image_geometry`) and outcomes of the candidates of ``indices`` that
-    have them, (X (N, 4) [m], outcomes (N,) int); with ``near_only`` only those on the object
-    or within the off-object band (no background candidates)."""
-    rows, ys = [np.zeros((0, 4))], [np.zeros(0, int)]
-    for i in indices:
-        X, y, _, near = image_geometry(dataset, int(i), middle)
-        keep = np.isfinite(X).all(axis=1) & (near if near_only else True)
-        rows.append(X[keep])
-        ys.append(y[keep])
-    return np.concatenate(rows), np.concatenate(ys)
+    """The facts and outcomes of :func:`candidate_facts`, (X (N, 4) [m], outcomes (N,) int);
+    with ``near_only`` only those on the object or within the off-object band (no
+    background candidates)."""
+    X, y, _, near = candidate_facts(dataset, indices, middle)
+    return (X[near], y[near]) if near_only else (X, y)

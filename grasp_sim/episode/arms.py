@@ -131,7 +131,8 @@ class Arm:
 
 
 def known_arm_names() -> list[str]:
-    """Every arm name that needs no model file or code: feature sets, baselines, controls."""
+    """Every arm name that needs no model file or code: feature sets, baselines, controls and
+    shipped models."""
     return [*FEATURE_SETS, *BASELINES, *CONTROLS, *SHIPPED_MODELS]
 
 

@@ -147,11 +147,8 @@ class GeometrySource:
 
     def propose(self, observation: Observation) -> Pick:
         """The map from the pair through the episode's calibrated rig; the pick snaps."""
-        from grasp_sim.perception.stereo import triangulate_image
-
         rig = observation.pipeline_rig or observation.rig
-        points = triangulate_image(observation.left, observation.right, rig)
-        prob = self.classifier.probability_map(points)
+        prob = self.classifier.stereo_map(observation.left, observation.right, rig)
         return Pick(prob=prob, snap=True, threshold=self.classifier.pick_threshold)
 
 

@@ -35,6 +35,7 @@ from grasp_sim.perception.block_matching import (
 )
 from grasp_sim.perception.rectification import (
     CalibratedRig,
+    Rectification,
     rectified_pixel,
     rectified_pixels,
     rectify,
@@ -110,12 +111,21 @@ def triangulate(
     if pooled.size < settings.min_valid:
         return None
     d = float(np.median(pooled))
-    X = rect.Q @ np.array([u_r, v_r, d, 1.0])
-    p_rect = X[:3] / X[3]
-    p_cam = rect.R1.T @ p_rect  # rectified-left frame -> left camera frame
+    p_cam, p_world = reproject(rect, rig, np.array([[u_r, v_r, d]]))
+    return StereoPoint(p_world[0], p_cam[0], d, int(pooled.size), (u_r, v_r))
+
+
+def reproject(
+    rect: Rectification, rig: CalibratedRig, uvd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rectified-left pixels with their disparities (N, 3) (u, v, d) through ``rect.Q``:
+    (left-camera points (N, 3), world points (N, 3)) [m]; NaN where d is NaN."""
+    X = np.column_stack([uvd, np.ones(len(uvd))]) @ rect.Q.T
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p_rect = X[:, :3] / X[:, 3:4]
+    p_cam = p_rect @ rect.R1  # rectified-left frame -> left camera frame (R1 transposed)
     T_wl = np.asarray(rig.T_world_left, dtype=np.float64)
-    p_world = T_wl[:3, :3] @ p_cam + T_wl[:3, 3]
-    return StereoPoint(p_world, p_cam, d, int(pooled.size), (u_r, v_r))
+    return p_cam, p_cam @ T_wl[:3, :3].T + T_wl[:3, 3]
 
 
 def triangulate_pixel(
@@ -142,8 +152,8 @@ def triangulate_image(
     """World points of every original-left pixel from one dense block matching of the pair.
 
     Each pixel takes the disparity of its nearest rectified pixel (no pooling: a dense map
-    wants every pixel's own surface); the points go through the same ``Q`` reprojection and
-    frames as :func:`triangulate`.
+    wants every pixel's own surface); the points go through :func:`reproject`, as
+    :func:`triangulate`'s.
 
     Args:
         left, right: The pair, uint8 (H, W, 3).
@@ -162,12 +172,7 @@ def triangulate_image(
     inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
     d = np.full(h * w, np.nan)
     d[inside] = disparity[row[inside], col[inside]]
-    X = np.column_stack([uv_r, d, np.ones(h * w)]) @ rect.Q.T
-    with np.errstate(invalid="ignore", divide="ignore"):
-        p_rect = X[:, :3] / X[:, 3:4]
-    T_wl = np.asarray(rig.T_world_left, dtype=np.float64)
-    p_world = p_rect @ (T_wl[:3, :3] @ rect.R1.T).T + T_wl[:3, 3]
-    return p_world.reshape(h, w, 3)
+    return reproject(rect, rig, np.column_stack([uv_r, d]))[1].reshape(h, w, 3)
 
 
 GRID_STEP_PX = 8  # the rectification's pixel map is solved exactly every this many pixels

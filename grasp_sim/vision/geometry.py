@@ -16,7 +16,7 @@ with their squares and products (a grasp is lost both too low and too high). The
 of the object is the mean (x, y) of the points seen on it: in training the true points of
 the image's candidates on the object (a uniform sample of its visible surface), in an
 episode the stereo points of the largest region standing ``min_height_m`` above the table
-plane the stereo points show (:func:`table_floor`, :func:`object_region`).
+plane the stereo points show (:func:`table_plane`, :func:`object_region`).
 
 Model file: one ``.npz`` (read with ``allow_pickle=False``) holding ``format_version``,
 ``model_kind`` (``"stereo_geometry"``), ``powers`` (terms, 4), ``mean`` and ``scale``
@@ -102,14 +102,9 @@ def table_plane(points: np.ndarray, table_z: float) -> np.ndarray:
     return np.array([*fit.coef_, fit.intercept_], dtype=np.float64)
 
 
-def table_floor(points: np.ndarray, table_z: float) -> np.ndarray:
-    """The table's height under every point of a (..., 3) map [m], (...,): the plane of
-    :func:`table_plane` at each point's (x, y) (NaN where a point has none)."""
-    return _plane_z(table_plane(points, table_z), points)
-
-
-def _plane_z(plane: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Height of the plane (a, b, c) under points (..., 3), (...,)."""
+def plane_height(plane: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Height [m] of the plane (a, b, c) of :func:`table_plane` under points (..., 3),
+    (...,): the table's floor under each (NaN where a point has none)."""
     return plane[0] * points[..., 0] + plane[1] * points[..., 1] + plane[2]
 
 
@@ -177,8 +172,6 @@ class GeometryClassifier:
     metrics: dict[str, Any] = field(default_factory=dict)
     metadata: dict[str, Any] = field(default_factory=dict)
 
-    feature_set_name = MODEL_KIND  # what a record's ``features`` says of its arm
-
     @property
     def pick_threshold(self) -> float | None:
         """The model's own good-point threshold (P(the grasp holds)), or None."""
@@ -238,7 +231,7 @@ class GeometryClassifier:
         import cv2
 
         plane = table_plane(points, self.table_z)
-        region = object_region(points[..., 2] - _plane_z(plane, points), self.min_height_m)
+        region = object_region(points[..., 2] - plane_height(plane, points), self.min_height_m)
         if region is None:
             return None
         points = fill_object_points(points, region)
@@ -246,7 +239,7 @@ class GeometryClassifier:
         side = 2 * BAND_PX + 1
         near = cv2.dilate(region.astype(np.uint8), np.ones((side, side), np.uint8)).astype(bool)
         # The floor under the filled points too: a hole's point is its neighbour's.
-        return near, point_features(points[near], middle, _plane_z(plane, points[near]))
+        return near, point_features(points[near], middle, plane_height(plane, points[near]))
 
     def probability_map(self, points: np.ndarray) -> np.ndarray:
         """P(the grasp holds) at every pixel of a (H, W, 3) map of world points [m] (NaN: no
@@ -263,6 +256,14 @@ class GeometryClassifier:
         values[ok] = self.probability(X[ok])
         out[near] = values
         return out
+
+    def stereo_map(self, left: np.ndarray, right: np.ndarray, rig) -> np.ndarray:
+        """:meth:`probability_map` of a stereo pair (uint8 (H, W, 3) each) matched densely
+        through its calibrated ``rig`` (``perception.stereo.triangulate_image``): the map an
+        episode makes."""
+        from grasp_sim.perception.stereo import triangulate_image
+
+        return self.probability_map(triangulate_image(left, right, rig))
 
     def save(self, path: str | Path) -> Path:
         """Writes the model file (``.npz``) and returns its path."""
