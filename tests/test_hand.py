@@ -197,3 +197,30 @@ def test_torqueswitch_breaks_away_and_the_proximal_holds(robot_scene):
     data.qfrc_applied[dof] = -OPENING_TORQUE_NM  # negative: the opening direction
     runner.run(0.5, hold(HOME_QPOS), 1.0, 0.0)
     assert abs(np.degrees(data.joint("wam/f3_prox").qpos[0] - held)) < HOLD_TOL_DEG
+
+
+def test_compiled_control_kernels_are_the_interpreted_code():
+    """The compiled hand drive and speed watch (grasp_sim.control.kernels) give, period for
+    period, bit for bit the states of the same code interpreted (numba off, in a second
+    process): two labelling grasps of a mug, one held with clutches slipping, one missed."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from _drive_trace import trace
+
+    here = trace()
+    script = Path(__file__).with_name("_drive_trace.py")
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run(
+        [sys.executable, str(script)], env=env, capture_output=True, text=True, check=True
+    )
+    there = json.loads(out.stdout.strip().splitlines()[-1])
+    assert here["compiled"] and not there["compiled"]
+    assert here["outcomes"] == [[True, None], [False, "missed"]]
+    assert here["periods"] > 1000 and here["slipped"] > 100
+    assert {k: v for k, v in there.items() if k != "compiled"} == {
+        k: v for k, v in here.items() if k != "compiled"
+    }

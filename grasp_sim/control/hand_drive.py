@@ -81,107 +81,91 @@ class HandDrive:
         self.dist_q = np.array([j.qposadr[0] for j in joints])
         self.spread_q = model.joint(prefix + "f1_spread").qposadr[0]
         self.locks = np.array([model.equality(prefix + hand.LOCKS[f]).id for f in hand.FINGERS])
-        # Every control period reads and writes a few entries: the state is held as Python
-        # numbers (and the data arrays' views kept), since numpy scalar arithmetic costs ten
-        # times a float's. The arithmetic is the same in float64, so the values are too.
+        # One update is a compiled call (grasp_sim.control.kernels) on the data's live arrays
+        # and three small vectors: the drive's state, its settings and its indices.
         self.qpos, self.qvel, self.ctrl = data.qpos, data.qvel, data.ctrl
-        self.servo = [
-            (
-                float(model.actuator_gainprm[a, 0]),
-                float(model.actuator_biasprm[a, 1]),
-                float(model.actuator_biasprm[a, 2]),
-                float(model.actuator_forcerange[a, 0]),
-                float(model.actuator_forcerange[a, 1]),
-            )
-            for a in self.prox_act
-        ]
-        # Each finger's proximal actuator, proximal qpos and dof and distal qpos.
-        self.read = [
-            (int(a), int(q), int(v), int(dq))
-            for a, q, v, dq in zip(
-                self.prox_act, self.prox_q, self.prox_v, self.dist_q, strict=True
-            )
-        ]
-        # The targets one update writes, in its order: spread, then each finger's pair.
-        self.write_act = np.array(
-            [self.spread_act, *np.column_stack([self.prox_act, self.dist_act]).ravel()]
+        self.eq_data, self.eq_active = model.eq_data, data.eq_active
+        self.kernels = drive_kernels()
+        k = self.kernels
+        self.settings = np.zeros(k.SETTINGS_SIZE)
+        self.settings[: k.SERVO] = (
+            settings.spread_speed * dt,
+            settings.finger_speed * dt,
+            settings.stall_lag_rad,
+            settings.breakaway_fraction,
+            settings.blocked_speed,
+            hand.DIST_RATIO,
+            hand.DIST_MAX,
+            hand.PROX_MAX,
         )
-        self.spread_step = settings.spread_speed * dt
-        self.finger_step = settings.finger_speed * dt
-        self.motor = [float(x) for x in data.qpos[self.prox_q]]  # [rad], in proximal radians
-        self.broken = [False, False, False]
-        self.held_at = [0.0, 0.0, 0.0]  # proximal angle where each broke away [rad]
-        self.spread = float(data.qpos[self.spread_q])
-        self.command(np.array(self.motor) / hand.PROX_MAX, self.spread)
+        for f, a in enumerate(self.prox_act):
+            o = k.SERVO + f * k.SERVO_SIZE
+            self.settings[o : o + k.SERVO_SIZE] = (
+                model.actuator_gainprm[a, 0],
+                model.actuator_biasprm[a, 1],
+                model.actuator_biasprm[a, 2],
+                *model.actuator_forcerange[a],
+            )
+        read = np.column_stack([self.prox_act, self.prox_q, self.prox_v, self.dist_q, self.locks])
+        # The targets one update writes, in its order: spread, then each finger's pair.
+        write = [self.spread_act, *np.column_stack([self.prox_act, self.dist_act]).ravel()]
+        self.index = np.concatenate([read.ravel(), write]).astype(np.int64)
+        self.out = np.zeros(7)
+        self.state = np.zeros(k.STATE_SIZE)
+        self.state[k.MOTOR : k.MOTOR + 3] = data.qpos[self.prox_q]  # [rad], proximal radians
+        self.state[k.SPREAD] = data.qpos[self.spread_q]
+        self.command(self.state[k.MOTOR : k.MOTOR + 3] / hand.PROX_MAX, self.state[k.SPREAD])
         data.eq_active[self.locks] = 0
-        data.ctrl[self.prox_act] = self.motor
+        data.ctrl[self.prox_act] = data.qpos[self.prox_q]
         data.ctrl[self.dist_act] = data.qpos[self.dist_q]
-        data.ctrl[self.spread_act] = self.spread
+        data.ctrl[self.spread_act] = self.state[k.SPREAD]
+
+    @property
+    def broken(self) -> list[bool]:
+        """Whether each finger's clutch has slipped (F1, F2, F3)."""
+        k = self.kernels
+        return [bool(b) for b in self.state[k.BROKEN : k.BROKEN + 3]]
 
     def command(self, close: float | np.ndarray, spread: float) -> None:
         """Sets the targets: closure 0..1 (one value or F1, F2, F3) and spread [rad]."""
         c = np.broadcast_to(np.clip(np.asarray(close, dtype=float), 0.0, 1.0), (3,))
-        self.target = [float(x) for x in c * hand.PROX_MAX]
-        self.spread_target = float(np.clip(spread, 0.0, np.pi))
+        k = self.kernels
+        self.state[k.TARGET : k.TARGET + 3] = c * hand.PROX_MAX
+        self.state[k.SPREAD_TARGET] = float(np.clip(spread, 0.0, np.pi))
 
     def update(self) -> None:
-        """Advances the motors one control period and writes the servo targets."""
-        step = self.spread_step
-        # min/max for np.clip on scalars here and below: the same values, a tenth of the time
-        self.spread += min(max(self.spread_target - self.spread, -step), step)
-        # One read of the joints and the last targets, one write of the new targets: the
-        # state does not change within an update, and Python floats hold float64 exactly.
-        qpos, qvel, ctrl = self.qpos.tolist(), self.qvel.tolist(), self.ctrl.tolist()
-        out = [self.spread]
-        for k, (act, qp, v, qd) in enumerate(self.read):
-            if self.target[k] < self.motor[k] - 1e-9:
-                self.reengage(k, qpos[qp])
-            elif not self.broken[k] and self.slipped(k, ctrl[act], qpos[qp], qvel[v]):
-                self.break_away(k, qpos[qp])
-            out += self.advance(k, qpos[qp], qpos[qd])
-        self.ctrl[self.write_act] = out
+        """Advances the motors one control period and writes the servo targets (clutch
+        engaged, stalled or slipped as the module docstring says)."""
+        self.kernels.hand_update(
+            self.state,
+            self.settings,
+            self.index,
+            self.qpos,
+            self.qvel,
+            self.ctrl,
+            self.eq_data,
+            self.eq_active,
+            self.out,
+        )
 
-    def slipped(self, k: int, ctrl: float, q: float, v: float) -> bool:
-        """Whether finger k's proximal servo is at the breakaway torque with the link still,
-        from its last target ``ctrl`` and its proximal's angle ``q`` and speed ``v``."""
-        gain, bias_q, bias_v, lo, hi = self.servo[k]
-        # The force the position servo exerts now on its target from the last period [N m].
-        force = min(max(gain * ctrl + bias_q * q + bias_v * v, lo), hi)
-        still = abs(v) < self.s.blocked_speed
-        return force >= self.s.breakaway_fraction * hi and still
 
-    def break_away(self, k: int, q: float) -> None:
-        """The clutch of finger k slips: its proximal is held where it stands (``q``)."""
-        self.broken[k], self.held_at[k] = True, q
-        self.model.eq_data[self.locks[k], 0] = q
-        self.data.eq_active[self.locks[k]] = 1
-        self.motor[k] = q
+def drive_kernels():
+    """The compiled kernels of a control period (:mod:`grasp_sim.control.kernels`), every
+    signature compiled or loaded from numba's cache once per process."""
+    from grasp_sim.compiled import compiled_module
 
-    def reengage(self, k: int, q: float) -> None:
-        """An opening command: finger k's clutch engages again from where its proximal is
-        (``q``)."""
-        if self.broken[k]:
-            self.broken[k] = False
-            self.data.eq_active[self.locks[k]] = 0
-            self.motor[k] = q
+    return compiled_module("grasp_sim.control.kernels", call_every_signature)
 
-    def advance(self, k: int, qp: float, qd: float) -> tuple[float, float]:
-        """Moves finger k's motor towards its target (speed, stall), its proximal at ``qp``
-        and distal at ``qd``; returns its (proximal, distal) servo targets."""
-        s = self.s
-        step = self.finger_step
-        want = min(max(self.target[k] - self.motor[k], -step), step)
-        if self.broken[k]:
-            # Only the distal moves, 4/3 as fast as while engaged (the motor turns it at
-            # 93.75:1, the proximal at rest); it stalls ``stall_lag_rad`` ahead of the link.
-            held = self.held_at[k]
-            m = min(self.motor[k] + want, held + (qd + s.stall_lag_rad - held / 3) * 3 / 4)
-            self.motor[k] = max(m, held)
-            distal = held * hand.DIST_RATIO + (self.motor[k] - held) * 4 / 3
-            return held, min(distal, hand.DIST_MAX)
-        m = self.motor[k] + want
-        if want > 0:  # a blocked link stalls the motor
-            m = min(m, qp + s.stall_lag_rad, (qd + s.stall_lag_rad) / hand.DIST_RATIO)
-            m = max(m, self.motor[k])
-        self.motor[k] = float(min(max(m, 0.0), hand.PROX_MAX))
-        return self.motor[k], self.motor[k] * hand.DIST_RATIO
+
+def call_every_signature(kernels) -> None:
+    """Calls each kernel once with the types a scene's arrays have (float64 state and
+    settings, int64 indices, the model's float64 eq_data, the data's bool eq_active, and
+    its warning counts: a strided int32 view into the warning structs)."""
+    state, settings = np.zeros(kernels.STATE_SIZE), np.zeros(kernels.SETTINGS_SIZE)
+    settings[kernels.DIST_RATIO] = 1.0
+    index = np.zeros(kernels.INDEX_SIZE, dtype=np.int64)
+    q = np.zeros(3)
+    eq_data, eq_active = np.zeros((1, 12)), np.zeros(1, dtype=bool)
+    kernels.hand_update(state, settings, index, q, q, q.copy(), eq_data, eq_active, np.zeros(7))
+    warnings = np.zeros(16, dtype=np.int32)[::2]
+    kernels.steady(warnings, warnings.copy(), q, q)

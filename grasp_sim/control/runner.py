@@ -16,7 +16,12 @@ import mujoco
 import numpy as np
 
 from grasp_sim.control.grasp_settings import GraspSettings
-from grasp_sim.control.hand_drive import DEFAULT_HAND_DRIVE, HandDrive, HandDriveSettings
+from grasp_sim.control.hand_drive import (
+    DEFAULT_HAND_DRIVE,
+    HandDrive,
+    HandDriveSettings,
+    drive_kernels,
+)
 from grasp_sim.world.robot import PREFIX, RobotHandles
 
 Path = Callable[[float], np.ndarray]  # phase s in [0, 1] -> (7,) joint target [rad]
@@ -156,10 +161,12 @@ class ArmRunner:
         self.on_frame, self.frame_every = on_frame, frame_every
         self.dt = model.opt.timestep * control_every
         self.hand = hand or HandDrive(model, data, prefix=prefix, dt=self.dt, settings=hand_drive)
-        # Views of the live warning counts and velocities (checked every period): read as
-        # a list and through the kept views, the check costs a tenth of np.array_equal's.
+        # Views of the live warning counts and velocities, checked every period by a
+        # compiled loop (control.kernels.steady: ~0.3 us, numpy's calls on arrays this small
+        # cost ten times that).
         self.warnings, self.qvel = data.warning.number, data.qvel
-        self.warnings0 = self.warnings.tolist()
+        self.warnings0 = self.warnings.copy()
+        self.steady = drive_kernels().steady
         # Velocity feed-forward: a position servo kp (q* - q) - kv qdot lags a moving target
         # by kv/kp * qdot*; commanding q* + kv/kp * qdot* turns it into a PD tracker.
         kp = model.actuator_gainprm[handles.arm_act, 0]
@@ -174,7 +181,6 @@ class ArmRunner:
                 self.linear[adr] = True
         # The speed bound of each dof (one comparison a period; _check says which was hit).
         self.limit = np.where(self.linear, max_linear_speed, max_angular_speed)
-        self.limits = self.limit.tolist()
         self.frames = 0
         self.steps = 0
         self.stage = "other"  # the grasp stage the steps are counted in (set by the executor)
@@ -268,13 +274,10 @@ class ArmRunner:
         return True
 
     def _check(self) -> None:
-        if self.warnings.tolist() != self.warnings0:
-            raise SimUnstable("MuJoCo warning")
-        # A few Python comparisons cost less than numpy's calls on 20-odd numbers, whose
-        # caches the physics step has just flushed. False for a NaN too: the checks below
-        # tell which.
-        if all(abs(v) <= lim for v, lim in zip(self.qvel.tolist(), self.limits, strict=True)):
+        if self.steady(self.warnings, self.warnings0, self.qvel, self.limit):
             return
+        if not np.array_equal(self.warnings, self.warnings0):
+            raise SimUnstable("MuJoCo warning")
         speed = np.abs(self.qvel)
         if not np.all(np.isfinite(speed)):
             raise SimUnstable("NaN")

@@ -1,5 +1,5 @@
-"""Compiling the dense map's kernels, once per process: the code-generation settings they
-need, then every kernel signature the workspace calls, under an exclusive lock file.
+"""Compiling the dense map's kernels, once per process: every kernel signature the
+workspace calls (``grasp_sim.compiled`` sets the code generation and holds the lock).
 
 Nothing here runs at import: importing ``grasp_sim.vision`` leaves numba's and LLVM's
 process-wide settings as they are until the first compiled dense map (or an explicit
@@ -8,84 +8,22 @@ process-wide settings as they are until the first compiled dense map (or an expl
 
 from __future__ import annotations
 
-import os
-import tempfile
-from contextlib import contextmanager
 from types import ModuleType
 
 import numpy as np
 
-
-def tune_codegen() -> None:
-    """Sets the code generation the column-sum loops need, for numba code compiled later in
-    this process (both settings only widen what LLVM's loop vectorizer accepts).
-
-    * A column-sum loop writes ``window`` rows and reads ``window``; numba cannot mark array
-      arguments as non-aliasing, so LLVM must check each pair at run time, and above 128
-      checks it leaves the loop scalar: the threshold goes up to 256.
-    * On CPUs with AVX-512, LLVM prefers 256-bit vectors (a downclocking guard for older
-      chips); these load-bound loops run faster with 512-bit vectors, so the preference is
-      turned off (``numba.config.CPU_FEATURES``, unless the user set it). This takes effect
-      only if numba's code generator is built afterwards, which defining the kernels does.
-    """
-    import llvmlite.binding as llvm
-    import numba
-
-    llvm.set_option("", "-vectorize-memory-check-threshold=256")
-    features = llvm.get_host_cpu_features()
-    if numba.config.CPU_FEATURES is None and features.get("avx512f", False):
-        numba.config.CPU_FEATURES = features.flatten() + ",-prefer-256-bit"
-
-
-_compiled = False  # this process has compiled (or loaded) every kernel signature
+from grasp_sim.compiled import compiled_module
 
 
 def ensure_compiled() -> None:
     """Compiles, or loads from numba's disk cache, every kernel signature the dense map
-    calls (once per process), after ``tune_codegen``.
-
-    Why the lock: numba's cache is not safe for processes that compile different signatures
-    of one function at the same time. Each picks the first free data file from the index it
-    read, so two can pick the same one; the index written last then names a file holding the
-    other signature's machine code, and a later load runs it on the wrong array types. With
-    the lock, the first process compiles and saves everything, and the others wait and then
-    load it.
-    """
-    global _compiled
-    if _compiled:
-        return
-    tune_codegen()
-    from grasp_sim.vision.dense import kernels  # after tune_codegen: see there
-
-    with _exclusive_lock():
-        call_every_signature(kernels)
-    _compiled = True
+    calls (once per process; see :func:`grasp_sim.compiled.compiled_module`)."""
+    compiled_kernels()
 
 
 def compiled_kernels() -> ModuleType:
     """The kernels module (``kernels``), compiled: the way the workspace reaches it."""
-    ensure_compiled()
-    from grasp_sim.vision.dense import kernels
-
-    return kernels
-
-
-@contextmanager
-def _exclusive_lock():
-    """Holds this user's numba lock file (no lock where fcntl is missing: not POSIX)."""
-    try:
-        import fcntl
-    except ImportError:  # the race needs two processes compiling at once; rare off POSIX
-        fcntl = None
-    path = os.path.join(tempfile.gettempdir(), f"grasp_sim-numba-{os.getuid()}.lock")
-    with open(path, "a") as lock:
-        if fcntl is not None:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            if fcntl is not None:
-                fcntl.flock(lock, fcntl.LOCK_UN)
+    return compiled_module("grasp_sim.vision.dense.kernels", call_every_signature)
 
 
 def call_every_signature(kernels: ModuleType) -> None:
