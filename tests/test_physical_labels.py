@@ -184,6 +184,8 @@ def test_outcome_auc_scores_the_candidates(two: gd.Dataset) -> None:
     assert near.all() and (near >= on).all()  # no background candidates in this set
     assert list(y) == two.physical_labels(0)["success"] + two.physical_labels(1)["success"]
     assert outcome_auc(clf, two, [0, 1])["holds"] == pytest.approx(float(np.mean(y)))
+    none = outcome_auc(clf, two, [])  # no images: nothing to score, no error
+    assert none["n"] == 0 and np.isnan(none["roc_auc"]) and np.isnan(none["holds"])
     geometry = geometry_auc(two, [0, 1])
     assert set(geometry) == {"height", "towards_hand"}
     assert all(np.isnan(v) or 0.0 <= v <= 1.0 for v in geometry.values())
@@ -376,3 +378,18 @@ def test_cli_bad_scales_exit_2(two: gd.Dataset, tmp_path: Path, capsys) -> None:
         )  # fmt: skip
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and len(err) == 1 and "--scales" in err[0]
+
+
+def test_bench_dataset_physical_reports_rates_and_the_grasps_physics(capsys) -> None:
+    """`bench dataset --labels physical`: one image of two candidates with one worker, then
+    one image profiled in the process; the rate counts the candidates it labelled."""
+    code = cli_main(
+        ["bench", "dataset", "--labels", "physical", "--workers", "1", "--images", "1"]
+        + ["--candidates", "2", "--json"]
+    )
+    (row,) = json.loads(capsys.readouterr().out)
+    assert code == 0 and row["workers"] == 1 and row["images"] == 1 and row["candidates"] == 2
+    assert row["candidates_per_s"] == pytest.approx(2 / row["wall_s"], rel=0.02)
+    profile = row["profile"]
+    assert profile["grasps"] == 2 and profile["grasp_steps_mean"] > 0
+    assert profile["steps_per_wall_s"] > 0

@@ -27,7 +27,8 @@ def candidate_logits(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.
     from grasp_sim.training import candidate_pixels
     from grasp_sim.vision import materialize
 
-    logits, ys, on_obj, near = [], [], [], []
+    logits, ys = [np.zeros(0)], [np.zeros(0, np.int8)]  # no images: empty arrays
+    on_obj, near = [np.zeros(0, bool)], [np.zeros(0, bool)]
     for i in indices:
         pixels, y = candidate_pixels(dataset, int(i))
         x = materialize(dataset.image(int(i)), clf.feature_set.name, pixels)

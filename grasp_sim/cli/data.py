@@ -114,7 +114,10 @@ def register(commands, bench) -> None:
     p.add_argument("--images", type=int, default=None, help="images per measurement")
     p.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     p.add_argument("--json", action="store_true")
-    _add_label_arguments(p)
+    from grasp_sim.dataset.bench import PROJECTED_CANDIDATES
+
+    # Physical labels: by default as many candidates an image as the projected set has.
+    _add_label_arguments(p, candidates=PROJECTED_CANDIDATES)
     p.set_defaults(func=_run_bench_dataset)
 
     p = bench.add_parser("train", help="training time per feature set")
@@ -125,13 +128,16 @@ def register(commands, bench) -> None:
     p.set_defaults(func=_run_bench_train)
 
 
-def _add_label_arguments(p: argparse.ArgumentParser) -> None:
-    """--labels and the physical labels' options (checked by ``dataset.label_spec``)."""
+def _add_label_arguments(p: argparse.ArgumentParser, candidates: int | None = None) -> None:
+    """--labels and the physical labels' options (checked by ``dataset.label_spec``);
+    ``candidates``: the default of --candidates (None: the dataset's)."""
     from grasp_sim.dataset.labels import (
         DEFAULT_BACKGROUND_SHARE,
         DEFAULT_CANDIDATES,
         DEFAULT_OFF_OBJECT_SHARE,
     )
+
+    candidates = DEFAULT_CANDIDATES if candidates is None else candidates
 
     p.add_argument(
         "--labels",
@@ -142,8 +148,8 @@ def _add_label_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--candidates",
         type=int,
-        default=DEFAULT_CANDIDATES,
-        help=f"physical labels: candidate pixels an image (default {DEFAULT_CANDIDATES})",
+        default=candidates,
+        help=f"physical labels: candidate pixels an image (default {candidates})",
     )
     p.add_argument(
         "--off-object-share",

@@ -21,9 +21,10 @@ PROJECTED_IMAGES, PROJECTED_CANDIDATES = 1000, 50
 
 
 def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
-    """Labels ``images`` synthetic images with ``workers`` processes; the rates and, from one
-    more image in this process, the split of an image's time. Every worker count labels the
-    same images (the first ``images`` of one seed), so their rates compare.
+    """Labels ``images`` synthetic images with ``workers`` processes (rounded up to as many of
+    each bench class: fewer than four images take the first classes); the rates and, from
+    one more image in this process, the split of an image's time. Every worker count labels
+    the same images (those of one seed), so their rates compare.
 
     Returns:
         JSON-ready row: ``workers``, ``images``, ``candidates``, ``wall_s``,
@@ -32,12 +33,13 @@ def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
         1,000 images of 50 candidates would take at the steady rate) and ``profile``
         (:func:`profile_image`).
     """
-    per_class = -(-max(images, 1) // len(BENCH_CLASSES))
+    classes = BENCH_CLASSES[: max(1, min(images, len(BENCH_CLASSES)))]
+    per_class = -(-max(images, 1) // len(classes))
     stamps: list[float] = []
     with tempfile.TemporaryDirectory(prefix="grasp-sim-bench-") as tmp:
         t0 = time.perf_counter()
         ds = generate(
-            tmp, per_class=per_class, classes=BENCH_CLASSES, seed=BENCH_SEED,
+            tmp, per_class=per_class, classes=classes, seed=BENCH_SEED,
             workers=workers, labels=labels, progress=lambda done, total: stamps.append(
                 time.perf_counter()),
         )  # fmt: skip
@@ -63,13 +65,16 @@ def bench_physical(labels: LabelSpec, workers: int, images: int) -> dict:
 
 def profile_image(labels: LabelSpec, seed: int = BENCH_SEED) -> dict:
     """Times the stages of labelling one mug image in this process [s] and the grasps'
-    physics (simulated seconds and MuJoCo steps a grasp, steps a wall second)."""
+    physics (simulated seconds and MuJoCo steps a grasp, steps a wall second); the control
+    kernels are loaded first (once a process, not a grasp's time)."""
+    from grasp_sim.control.hand_drive import drive_kernels
     from grasp_sim.dataset.physical import GraspLab, candidate_rng, image_candidates
     from grasp_sim.dataset.render import LeftView, scene_settings
     from grasp_sim.perception.camera_chain import scene_settings_for
     from grasp_sim.world.objects import get_object
     from grasp_sim.world.scene import build_scene
 
+    drive_kernels()
     spec = replace(plan("synthetic", per_class=1, classes=["mug"], seed=seed), labels=labels)
     rng = np.random.default_rng(jobs(spec)[0].seed)
     t = [time.perf_counter()]
