@@ -9,6 +9,8 @@
   :class:`SimUnstable` on a MuJoCo warning, a NaN or a runaway speed.
 - ``touch``: the object's lowest point and the hand turns and shifts of the tries from above.
 - ``hand_drive``: :class:`HandDrive`, the hand's motors (speeds, the TorqueSwitch).
+- ``kernels``: the compiled (numba) arithmetic of a control period, the hand drive's and
+  the runner's speed watch (bit for bit the same code interpreted).
 - ``protocols``: the named :class:`Protocol` (``paper``, ``touch_retry``) and
   :class:`Criterion` (``held``, ``lift_only``) presets.
 - ``holding``: contacts from opposite sides and the perturbation of the ``held`` criterion.
