@@ -202,7 +202,9 @@ def test_torqueswitch_breaks_away_and_the_proximal_holds(robot_scene):
 def test_compiled_control_kernels_are_the_interpreted_code():
     """The compiled hand drive and speed watch (grasp_sim.control.kernels) give, period for
     period, bit for bit the states of the same code interpreted (numba off, in a second
-    process): two labelling grasps of a mug, one held with clutches slipping, one missed."""
+    process): labelling grasps of a mug (one held with clutches slipping, one missed) and a
+    touch_retry grasp of an eraser whose tries open the hand again (clutches re-engage).
+    Each kernel is compiled for one signature only: the one compiled under the lock."""
     import json
     import os
     import subprocess
@@ -210,6 +212,8 @@ def test_compiled_control_kernels_are_the_interpreted_code():
     from pathlib import Path
 
     from _drive_trace import trace
+
+    from grasp_sim.control.hand_drive import drive_kernels
 
     here = trace()
     script = Path(__file__).with_name("_drive_trace.py")
@@ -219,8 +223,11 @@ def test_compiled_control_kernels_are_the_interpreted_code():
     )
     there = json.loads(out.stdout.strip().splitlines()[-1])
     assert here["compiled"] and not there["compiled"]
-    assert here["outcomes"] == [[True, None], [False, "missed"]]
-    assert here["periods"] > 1000 and here["slipped"] > 100
+    held, missed = [True, None], [False, "missed"]
+    assert here["outcomes"] == [["mug", *held], ["mug", *missed], ["eraser", *held]]
+    assert here["periods"] > 1000 and here["slipped"] > 100 and here["reengaged"] > 0
     assert {k: v for k, v in there.items() if k != "compiled"} == {
         k: v for k, v in here.items() if k != "compiled"
     }
+    kernels = drive_kernels()
+    assert len(kernels.hand_update.signatures) == 1 and len(kernels.steady.signatures) == 1

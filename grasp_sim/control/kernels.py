@@ -7,8 +7,9 @@ hand drive's branches over three fingers and the check of 20-odd joint speeds co
 about 1 us. The arithmetic is the Python arithmetic, operation for operation, in float64
 and without fastmath (no reassociation, no fused multiply-adds), and the two-argument
 minimum and maximum keep Python's choices (:func:`py_min`, :func:`py_max`), so a grasp's
-states are bit for bit those of the same code run uncompiled (``.py_func``, which the tests
-compare it with).
+states are bit for bit those of the same code run uncompiled (``NUMBA_DISABLE_JIT=1``,
+which ``tests/test_hand.py`` compares it with, period for period) and of the pure-Python
+drive this replaced.
 
 Reach this module through :func:`~grasp_sim.control.hand_drive.drive_kernels` (it compiles
 every signature once per process, under the lock of :mod:`grasp_sim.compiled`).
@@ -83,8 +84,9 @@ def hand_update(state, settings, index, qpos, qvel, ctrl, eq_data, eq_active, ou
 
 @njit(**_JIT)
 def slipped(s, k, ctrl, q, v):
-    """Whether finger k's proximal servo is at the breakaway torque with the link still
-    (:meth:`HandDrive.slipped`)."""
+    """Whether finger k's proximal servo is at the breakaway torque with the link still: the
+    force it exerts now on its last target ``ctrl``, from the proximal's angle ``q`` and
+    speed ``v``."""
     o = SERVO + k * SERVO_SIZE
     gain, bias_q, bias_v, lo, hi = s[o], s[o + 1], s[o + 2], s[o + 3], s[o + 4]
     force = py_min(py_max(gain * ctrl + bias_q * q + bias_v * v, lo), hi)
@@ -94,8 +96,8 @@ def slipped(s, k, ctrl, q, v):
 
 @njit(**_JIT)
 def advance(state, s, k, qp, qd, out):
-    """Moves finger k's motor towards its target and puts its (proximal, distal) servo
-    targets in ``out[1 + 2k : 3 + 2k]`` (:meth:`HandDrive.advance`)."""
+    """Moves finger k's motor towards its target (speed, stall; a slipped clutch winds only
+    the distal) and puts its (proximal, distal) servo targets in ``out[1 + 2k : 3 + 2k]``."""
     step = s[FINGER_STEP]
     motor = state[MOTOR + k]
     want = py_min(py_max(state[TARGET + k] - motor, -step), step)

@@ -180,7 +180,7 @@ class ArmRunner:
             elif model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
                 self.linear[adr] = True
         # The speed bound of each dof (one comparison a period; _check says which was hit).
-        self.limit = np.where(self.linear, max_linear_speed, max_angular_speed)
+        self.limit = np.where(self.linear, max_linear_speed, max_angular_speed).astype(float)
         self.frames = 0
         self.steps = 0
         self.stage = "other"  # the grasp stage the steps are counted in (set by the executor)
