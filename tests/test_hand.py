@@ -213,7 +213,7 @@ def test_compiled_control_kernels_are_the_interpreted_code():
 
     from _drive_trace import trace
 
-    from grasp_sim.control.hand_drive import drive_kernels
+    from grasp_sim.control.hand_drive import control_kernels
 
     here = trace()
     script = Path(__file__).with_name("_drive_trace.py")
@@ -229,5 +229,5 @@ def test_compiled_control_kernels_are_the_interpreted_code():
     assert {k: v for k, v in there.items() if k != "compiled"} == {
         k: v for k, v in here.items() if k != "compiled"
     }
-    kernels = drive_kernels()
+    kernels = control_kernels()
     assert len(kernels.hand_update.signatures) == 1 and len(kernels.steady.signatures) == 1

@@ -69,7 +69,7 @@ class HandDrive:
         dt: float,
         settings: HandDriveSettings = DEFAULT_HAND_DRIVE,
     ):
-        self.model, self.data, self.dt, self.s = model, data, dt, settings
+        self.model, self.data, self.dt, self.settings = model, data, dt, settings
         act = {a: model.actuator(prefix + a).id for a in hand.HAND_ACTUATORS}
         self.spread_act = act["spread"]
         self.prox_act = np.array([act[f + "_prox"] for f in hand.FINGERS])
@@ -82,13 +82,13 @@ class HandDrive:
         self.spread_q = model.joint(prefix + "f1_spread").qposadr[0]
         self.locks = np.array([model.equality(prefix + hand.LOCKS[f]).id for f in hand.FINGERS])
         # One update is a compiled call (grasp_sim.control.kernels) on the data's live arrays
-        # and three small vectors: the drive's state, its settings and its indices.
+        # and three small vectors: the drive's state, its parameters and its indices.
         self.qpos, self.qvel, self.ctrl = data.qpos, data.qvel, data.ctrl
         self.eq_data, self.eq_active = model.eq_data, data.eq_active
-        self.kernels = drive_kernels()
+        self.kernels = control_kernels()
         k = self.kernels
-        self.settings = np.zeros(k.SETTINGS_SIZE)
-        self.settings[: k.SERVO] = (
+        self.params = np.zeros(k.PARAMS_SIZE)
+        self.params[: k.SERVO] = (
             settings.spread_speed * dt,
             settings.finger_speed * dt,
             settings.stall_lag_rad,
@@ -100,7 +100,7 @@ class HandDrive:
         )
         for f, a in enumerate(self.prox_act):
             o = k.SERVO + f * k.SERVO_SIZE
-            self.settings[o : o + k.SERVO_SIZE] = (
+            self.params[o : o + k.SERVO_SIZE] = (
                 model.actuator_gainprm[a, 0],
                 model.actuator_biasprm[a, 1],
                 model.actuator_biasprm[a, 2],
@@ -138,7 +138,7 @@ class HandDrive:
         engaged, stalled or slipped as the module docstring says)."""
         self.kernels.hand_update(
             self.state,
-            self.settings,
+            self.params,
             self.index,
             self.qpos,
             self.qvel,
@@ -149,7 +149,7 @@ class HandDrive:
         )
 
 
-def drive_kernels():
+def control_kernels():
     """The compiled kernels of a control period (:mod:`grasp_sim.control.kernels`), every
     signature compiled or loaded from numba's cache once per process."""
     from grasp_sim.compiled import compiled_module
@@ -159,13 +159,13 @@ def drive_kernels():
 
 def call_every_signature(kernels) -> None:
     """Calls each kernel once with the types a scene's arrays have (float64 state and
-    settings, int64 indices, the model's float64 eq_data, the data's bool eq_active, and
+    parameters, int64 indices, the model's float64 eq_data, the data's bool eq_active, and
     its warning counts: a strided int32 view into the warning structs)."""
-    state, settings = np.zeros(kernels.STATE_SIZE), np.zeros(kernels.SETTINGS_SIZE)
-    settings[kernels.DIST_RATIO] = 1.0
+    state, params = np.zeros(kernels.STATE_SIZE), np.zeros(kernels.PARAMS_SIZE)
+    params[kernels.DIST_RATIO] = 1.0
     index = np.zeros(kernels.INDEX_SIZE, dtype=np.int64)
     q = np.zeros(3)
     eq_data, eq_active = np.zeros((1, 12)), np.zeros(1, dtype=bool)
-    kernels.hand_update(state, settings, index, q, q, q.copy(), eq_data, eq_active, np.zeros(7))
+    kernels.hand_update(state, params, index, q, q, q.copy(), eq_data, eq_active, np.zeros(7))
     warnings = np.zeros(16, dtype=np.int32)[::2]
     kernels.steady(warnings, warnings.copy(), q, q)

@@ -11,7 +11,7 @@ states are bit for bit those of the same code run uncompiled (``NUMBA_DISABLE_JI
 which ``tests/test_hand.py`` compares it with, period for period) and of the pure-Python
 drive this replaced.
 
-Reach this module through :func:`~grasp_sim.control.hand_drive.drive_kernels` (it compiles
+Reach this module through :func:`~grasp_sim.control.hand_drive.control_kernels` (it compiles
 every signature once per process, under the lock of :mod:`grasp_sim.compiled`).
 """
 
@@ -26,12 +26,12 @@ _JIT = {"cache": True, "boundscheck": False, "nogil": True}
 # whether it has (1.0) or not (0.0).
 SPREAD, SPREAD_TARGET, MOTOR, TARGET, HELD_AT, BROKEN = 0, 1, 2, 5, 8, 11
 STATE_SIZE = 14
-# The settings vector (float64): spread and finger steps a period [rad], stall lag [rad],
+# The parameter vector (float64): spread and finger steps a period [rad], stall lag [rad],
 # breakaway fraction, blocked speed [rad/s], distal ratio, distal and proximal ranges [rad],
 # then each finger's proximal servo: gain, position bias, velocity bias, force range.
 SPREAD_STEP, FINGER_STEP, STALL_LAG, BREAKAWAY, BLOCKED, DIST_RATIO, DIST_MAX, PROX_MAX = range(8)
 SERVO, SERVO_SIZE = 8, 5
-SETTINGS_SIZE = SERVO + 3 * SERVO_SIZE
+PARAMS_SIZE = SERVO + 3 * SERVO_SIZE
 # The index vector (int64): per finger its proximal actuator, proximal qpos, proximal dof,
 # distal qpos and lock equality (5 each), then the seven actuators one update writes
 # (spread, then each finger's proximal and distal).
@@ -53,11 +53,11 @@ def py_max(a, b):
 
 
 @njit(**_JIT)
-def hand_update(state, settings, index, qpos, qvel, ctrl, eq_data, eq_active, out):
+def hand_update(state, params, index, qpos, qvel, ctrl, eq_data, eq_active, out):
     """Advances the hand's motors one control period and writes the servo targets
     (:meth:`HandDrive.update`; ``out``: (7,) scratch). Every read of the joints and of the
     last targets comes before the writes, which come at the end."""
-    s = settings
+    s = params
     step = s[SPREAD_STEP]
     spread = state[SPREAD]
     spread += py_min(py_max(state[SPREAD_TARGET] - spread, -step), step)

@@ -20,7 +20,7 @@ from grasp_sim.control.hand_drive import (
     DEFAULT_HAND_DRIVE,
     HandDrive,
     HandDriveSettings,
-    drive_kernels,
+    control_kernels,
 )
 from grasp_sim.world.robot import PREFIX, RobotHandles
 
@@ -166,7 +166,7 @@ class ArmRunner:
         # cost ten times that).
         self.warnings, self.qvel = data.warning.number, data.qvel
         self.warnings0 = self.warnings.copy()
-        self.steady = drive_kernels().steady
+        self.steady = control_kernels().steady
         # Velocity feed-forward: a position servo kp (q* - q) - kv qdot lags a moving target
         # by kv/kp * qdot*; commanding q* + kv/kp * qdot* turns it into a PD tracker.
         kp = model.actuator_gainprm[handles.arm_act, 0]

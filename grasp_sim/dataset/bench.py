@@ -67,14 +67,14 @@ def profile_image(labels: LabelSpec, seed: int = BENCH_SEED) -> dict:
     """Times the stages of labelling one mug image in this process [s] and the grasps'
     physics (simulated seconds and MuJoCo steps a grasp, steps a wall second); the control
     kernels are loaded first (once a process, not a grasp's time)."""
-    from grasp_sim.control.hand_drive import drive_kernels
+    from grasp_sim.control.hand_drive import control_kernels
     from grasp_sim.dataset.physical import GraspLab, candidate_rng, image_candidates
     from grasp_sim.dataset.render import LeftView, scene_settings
     from grasp_sim.perception.camera_chain import scene_settings_for
     from grasp_sim.world.objects import get_object
     from grasp_sim.world.scene import build_scene
 
-    drive_kernels()
+    control_kernels()
     spec = replace(plan("synthetic", per_class=1, classes=["mug"], seed=seed), labels=labels)
     rng = np.random.default_rng(jobs(spec)[0].seed)
     t = [time.perf_counter()]
