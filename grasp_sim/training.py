@@ -322,14 +322,20 @@ def train_feature_set(
         fit_s=round(t2 - t1, 3),
         eval_s=round(t3 - t2, 3),
     )
-    # The held-out scores travel with the model, so a shipped file says how good it is.
-    # None, not nan, where a score is undefined (object labels: every object pixel is good).
-    meta["heldout"] = {k: round(v, 4) if np.isfinite(v) else None for k, v in scores.items()}
-    meta["heldout"]["n_images"] = len(held)
+    meta["heldout"] = heldout_summary(scores, len(held))
     clf = GraspClassifier(
         clf.feature_set, clf.theta, clf.bias, clf.energy, clf.fingerprint, clf.metrics, meta
     )
     return clf, metrics
+
+
+def heldout_summary(scores: dict[str, float], n_images: int) -> dict[str, Any]:
+    """The held-out scores a model file carries (so a shipped file says how good it is),
+    rounded, with the images they are of; None, not nan, where a score is undefined (object
+    labels: every object pixel is good)."""
+    out: dict[str, Any] = {k: round(v, 4) if np.isfinite(v) else None for k, v in scores.items()}
+    out["n_images"] = n_images
+    return out
 
 
 def outcome_aucs(
@@ -437,8 +443,7 @@ def train_geometry(
         fit_s=round(t2 - t1, 3),
         eval_s=round(t3 - t2, 3),
     )
-    heldout = {k: round(v, 4) if np.isfinite(v) else None for k, v in scores.items()}
-    meta = {**clf.metadata, "heldout": {**heldout, "n_images": len(held)}}
+    meta = {**clf.metadata, "heldout": heldout_summary(scores, len(held))}
     stored = {k: None if isinstance(v, float) and not np.isfinite(v) else v
               for k, v in metrics.to_dict().items()}  # fmt: skip
     clf = dataclasses_replace(clf, fingerprint=dataset.fingerprint, metrics=stored, metadata=meta)

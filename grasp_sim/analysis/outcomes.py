@@ -24,20 +24,14 @@ def candidate_logits(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.
     """(logits (N,), outcomes (N,) int8, on-object flags (N,) bool, near-object flags (N,)
     bool: on the object or within the off-object band, i.e. not a background candidate)
     over the candidates of the images ``indices``."""
-    from grasp_sim.training import candidate_pixels
     from grasp_sim.vision import materialize
 
-    logits, ys = [np.zeros(0)], [np.zeros(0, np.int8)]  # no images: empty arrays
-    on_obj, near = [np.zeros(0, bool)], [np.zeros(0, bool)]
+    out = [(np.zeros(0), np.zeros(0, np.int8), np.zeros(0, bool), np.zeros(0, bool))]
     for i in indices:
-        pixels, y = candidate_pixels(dataset, int(i))
-        x = materialize(dataset.image(int(i)), clf.feature_set.name, pixels)
-        logits.append(x.astype(np.float64) @ clf.theta + clf.bias)
-        ys.append(y)
-        _, _, on, nr = candidate_flags(dataset, int(i))
-        on_obj.append(on)
-        near.append(nr)
-    return tuple(np.concatenate(a) for a in (logits, ys, on_obj, near))
+        uv, y, on, near = candidate_flags(dataset, int(i))
+        x = materialize(dataset.image(int(i)), clf.feature_set.name, uv[:, ::-1].copy())
+        out.append((x.astype(np.float64) @ clf.theta + clf.bias, y.astype(np.int8), on, near))
+    return tuple(np.concatenate(a) for a in zip(*out, strict=True))
 
 
 def geometry_scores(clf, dataset: Dataset, indices: Iterable[int]) -> tuple[np.ndarray, ...]:

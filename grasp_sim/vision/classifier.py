@@ -135,8 +135,8 @@ class GraspClassifier:
             "theta": self.theta,
             "bias": np.float64(self.bias),
             "fingerprint": np.str_(self.fingerprint),
-            "metrics": np.str_(_to_json(self.metrics)),
-            "metadata": np.str_(_to_json(self.metadata)),
+            "metrics": np.str_(metadata_json(self.metrics)),
+            "metadata": np.str_(metadata_json(self.metadata)),
         }
         return write_model_arrays(path, arrays)
 
@@ -312,8 +312,9 @@ def _read_member(archive: zipfile.ZipFile, member: str, path: Path) -> np.ndarra
         return npy.read_array(fh, allow_pickle=False)
 
 
-def _to_json(value: dict[str, Any]) -> str:
-    """JSON of a metadata dict; numpy scalars and arrays become plain numbers and lists."""
+def metadata_json(value: dict[str, Any]) -> str:
+    """JSON of a model file's metrics or metadata dict (keys sorted); numpy scalars and
+    arrays become plain numbers and lists, paths strings."""
 
     def plain(obj: Any) -> Any:
         if isinstance(obj, np.generic | np.ndarray):

@@ -38,6 +38,8 @@ from grasp_sim.vision.classifier import (
     GEOMETRY_MODEL_KIND,
     check_pick_threshold,
     is_geometry_model,
+    load_model,
+    metadata_json,
     read_model_arrays,
     write_model_arrays,
 )
@@ -276,8 +278,8 @@ class GeometryClassifier:
             "theta": self.theta,
             "bias": np.float64(self.bias),
             "fingerprint": np.str_(self.fingerprint),
-            "metrics": np.str_(json.dumps(self.metrics, sort_keys=True)),
-            "metadata": np.str_(json.dumps(self.metadata, sort_keys=True)),
+            "metrics": np.str_(metadata_json(self.metrics)),
+            "metadata": np.str_(metadata_json(self.metadata)),
         }
         return write_model_arrays(path, arrays)
 
@@ -348,8 +350,6 @@ def load_classifier(path: str | Path, expect: str | None = None):
     Raises:
         ModelFileError: As the two loaders; a geometry model where ``expect`` names a set.
     """
-    from grasp_sim.vision.classifier import load_model
-
     if is_geometry_model(path):
         if expect is not None:
             raise ModelFileError(f"model file {path} is a {MODEL_KIND} model, not {expect!r}")
